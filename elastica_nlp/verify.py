@@ -1,0 +1,346 @@
+"""Verification of an equilibrium, computed independently of the NLP.
+
+The rod is re-integrated from clamp A with ``scipy.integrate.solve_ivp`` (DOP853, tight
+tolerances) using only the scalar unknowns of the solution (M_A, Q_A, F_A, contact forces,
+lengths); the internal forces are rebuilt here in numpy, not taken from the CasADi graph.
+From that independent shape we measure the boundary and contact residuals, the difference
+from the NLP's shooting nodes (the discretisation error), the friction-cone margins, the
+complementarity of slip and friction, and the clearance to both walls along the whole rod.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import minimize_scalar
+
+from .inputs import CircularChannel, Friction, Wall
+from .patterns import ClampMode, Contact, Pattern, WallMode
+
+__all__ = ["Shape", "Verification", "reintegrate", "verify"]
+
+_RTOL, _ATOL = 1e-12, 1e-13
+
+
+def _t(th: float) -> np.ndarray:
+    return np.array([math.cos(th), math.sin(th)])
+
+
+def _nr(th: float) -> np.ndarray:
+    return np.array([math.sin(th), -math.cos(th)])
+
+
+def _rhs(_s: float, z: np.ndarray, n: np.ndarray) -> np.ndarray:
+    th, _x, _y, m = z
+    return np.array([m, math.cos(th), math.sin(th), n[0] * math.sin(th) - n[1] * math.cos(th)])
+
+
+@dataclass(frozen=True)
+class Shape:
+    """The rod on a fine grid: arc length s and state (theta, x, y, M) [-]."""
+
+    s: np.ndarray
+    theta: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    M: np.ndarray
+
+    def __call__(self, s: np.ndarray | float) -> np.ndarray:
+        """State (4, ...) interpolated at arc length(s) ``s`` (flat extrapolation)."""
+        s = np.asarray(s, dtype=float)
+        return np.stack([np.interp(s, self.s, v) for v in (self.theta, self.x, self.y, self.M)])
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {k: getattr(self, k).tolist() for k in ("s", "theta", "x", "y", "M")}
+
+
+@dataclass
+class _Chain:
+    shape: Shape
+    end_state: np.ndarray
+    n_last: np.ndarray
+    at_C: np.ndarray | None
+    sols: list  # (s0, s1, dense solution or None for an arc)
+
+
+def reintegrate(
+    channel: CircularChannel, pattern: Pattern, v: dict[str, float], *, points: int = 121
+) -> _Chain:
+    """Integrate eq. (6)-(9) from A using the scalar unknowns in ``v`` only."""
+    psi = channel.psi
+    n = -(v["F_A"] * _t(psi / 2) + v["Q_A"] * _nr(psi / 2))
+    z0 = np.array([psi / 2, 0.0, 0.0, v["M_A"]])
+    pieces: list[np.ndarray] = []
+    svals: list[np.ndarray] = []
+    sols = []
+
+    def run(z: np.ndarray, s0: float, s1: float, n: np.ndarray) -> np.ndarray:
+        if s1 <= s0:
+            return z
+        sol = solve_ivp(
+            _rhs, (s0, s1), z, method="DOP853", rtol=_RTOL, atol=_ATOL, dense_output=True, args=(n,)
+        )
+        grid = np.linspace(s0, s1, points)
+        svals.append(grid)
+        pieces.append(sol.sol(grid))
+        sols.append((s0, s1, sol.sol, n))
+        return sol.y[:, -1]
+
+    at_C = None
+    if pattern.contact is Contact.NONE:
+        z = run(z0, 0.0, v["s_B"], n)
+    else:
+        wall = pattern.wall
+        rho = channel.radius(wall)
+        eps = wall.eps
+        zC = run(z0, 0.0, v["s_C"], n)
+        at_C = zC
+        thC = zC[0]
+        if pattern.contact is Contact.POINT:
+            fC = eps * v["R_C"] * _nr(thC) - v["T_C"] * _t(thC)
+            n = n - fC
+            z = run(zC, v["s_C"], v["s_B"], n)
+        else:
+            thD, mu = v["theta_D"], v["mu"]
+            P_L = -float(n @ _t(thC))
+            Q_L = -float(n @ _nr(thC))
+            R_C = -eps * Q_L
+            P_CR = P_L - mu * R_C
+            P_DL = P_CR * math.exp(-eps * mu * (thC - thD))
+            P_DR = P_DL - mu * v["R_D"]
+            n = -P_DR * _t(thD) - eps * v["R_D"] * _nr(thD)
+            s_D = v["s_C"] + rho * (thC - thD)
+            # the arc C-D lies on the wall (eq. 39-43): sample it analytically
+            if s_D > v["s_C"]:
+                grid = np.linspace(v["s_C"], s_D, points)
+                th = thC - (grid - v["s_C"]) / rho
+                ox, oy = channel.centre
+                svals.append(grid)
+                pieces.append(
+                    np.stack([th, ox - rho * np.sin(th), oy + rho * np.cos(th), np.full_like(th, -1 / rho)])
+                )
+                sols.append((v["s_C"], s_D, None, None))
+            ox, oy = channel.centre
+            zD = np.array([thD, ox - rho * math.sin(thD), oy + rho * math.cos(thD), -1.0 / rho])
+            z = run(zD, s_D, v["s_B"], n)
+    if pieces:
+        s = np.concatenate(svals)
+        st = np.concatenate(pieces, axis=1)
+    else:
+        s = np.array([0.0])
+        st = z0[:, None]
+    return _Chain(Shape(s, *st), np.asarray(z), n, at_C, sols)
+
+
+@dataclass
+class Verification:
+    """Independent checks of one equilibrium; ``ok`` is False if any check exceeds ``tol``."""
+
+    residuals: dict[str, float] = field(default_factory=dict)
+    margins: dict[str, float] = field(default_factory=dict)
+    clearance_outer: float = math.nan
+    clearance_inner: float = math.nan
+    tol: float = 1e-6
+    problems: list[str] = field(default_factory=list)
+    violations: list[str] = field(default_factory=list)
+
+    @property
+    def accurate(self) -> bool:
+        """All residuals within ``tol`` (the equations of the requested pattern and modes hold)."""
+        return not self.problems
+
+    @property
+    def admissible(self) -> bool:
+        """Friction cones, normal forces, slip directions and non-penetration all hold."""
+        return not self.violations
+
+    @property
+    def ok(self) -> bool:
+        return self.accurate and self.admissible
+
+    @property
+    def max_residual(self) -> float:
+        return max(self.residuals.values(), default=0.0)
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok,
+            "tol": self.tol,
+            "max_residual": self.max_residual,
+            "residuals": dict(self.residuals),
+            "margins": dict(self.margins),
+            "clearance_outer": self.clearance_outer,
+            "clearance_inner": self.clearance_inner,
+            "problems": list(self.problems),
+            "violations": list(self.violations),
+        }
+
+
+def verify(
+    channel: CircularChannel,
+    friction: Friction,
+    pattern: Pattern,
+    v: dict[str, float],
+    *,
+    wall_mode: WallMode | None,
+    clamp_mode: ClampMode,
+    slip_ref: float,
+    dl_B_ref: float,
+    nodes: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    tol: float = 1e-6,
+) -> tuple[Verification, Shape]:
+    """Check the equilibrium ``v`` of ``pattern``; return the record and the fine-grid shape.
+
+    ``nodes`` maps a segment name to (s positions, states (4, k)) of the NLP's shooting nodes.
+    """
+    psi, eta = channel.psi, channel.eta
+    ver = Verification(tol=tol)
+    if not all(math.isfinite(v[k]) for k in ("M_A", "Q_A", "F_A", "s_B")):
+        ver.problems.append("solution contains non-finite values")
+        return ver, Shape(*(np.array([np.nan]) for _ in range(5)))
+    ch = reintegrate(channel, pattern, v)
+    r = ver.residuals
+    zB = ch.end_state
+    r["bc_B_theta"] = abs(zB[0] + psi / 2)
+    r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
+    r["bc_B_y"] = abs(zB[2])
+    ox, oy = channel.centre
+    if pattern.contact is not Contact.NONE:
+        rho = channel.radius(pattern.wall)
+        zC = ch.at_C
+        r["contact_C"] = math.hypot(
+            zC[1] - (ox - rho * math.sin(zC[0])), zC[2] - (oy + rho * math.cos(zC[0]))
+        )
+        r["theta_C"] = abs(zC[0] - v["theta_C"])
+        if pattern.contact is Contact.LINE:
+            r["curvature_C"] = abs(zC[3] + 1 / rho)
+    s_B0 = 0.5 * psi * (1 + eta)
+    r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
+    if nodes:
+        err = 0.0
+        for s_nodes, X in nodes.values():
+            err = max(err, float(np.max(np.abs(_eval_chain(ch, s_nodes) - X))))
+        r["ode_nodes"] = err
+
+    # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
+    P_B = -float(ch.n_last @ _t(-psi / 2))
+    Q_B = float(ch.n_last @ _nr(-psi / 2))
+    r["P_B"] = abs(P_B - v["P_B"])
+    r["Q_B"] = abs(Q_B - v["Q_B"])
+    cone_B = friction.mu_clamp * abs(Q_B) - abs(P_B)
+    ver.margins["clamp_cone"] = cone_B
+    ddlB = v["dl_B"] - dl_B_ref
+    if clamp_mode is ClampMode.STICK:
+        r["clamp_stick"] = abs(ddlB)
+        if cone_B < -tol:
+            ver.violations.append(
+                f"clamp B cannot hold: |P_B| = {abs(P_B):.6g} > "
+                f"mu_B |Q_B| = {friction.mu_clamp * abs(Q_B):.6g}"
+            )
+    else:
+        sgn = clamp_mode.sign
+        r["clamp_slip_law"] = abs(P_B - sgn * friction.mu_clamp * abs(Q_B))
+        if sgn * ddlB < -tol:
+            ver.violations.append(f"clamp B slips against its friction force (Delta(Delta_l_B) = {ddlB:.3g})")
+
+    if pattern.contact is not Contact.NONE:
+        rho = channel.radius(pattern.wall)
+        mu_l = friction.mu_wall
+        if pattern.contact is Contact.POINT:
+            R, T = v["R_C"], v["T_C"]
+            forces = {"R_C": R}
+            ver.margins["wall_cone"] = mu_l * R - abs(T)
+            ratio_err = lambda sgn: abs(T - sgn * mu_l * R)  # noqa: E731
+            # the rod's curvature at C must not be below the outer wall's / above the inner wall's
+            kappa = -v["M_C"]
+            curv = kappa - 1 / rho if pattern.wall is Wall.OUTER else 1 / rho - kappa
+            ver.margins["curvature_C"] = curv
+            if curv < -tol:
+                ver.violations.append(
+                    f"point contact with the rod flatter than the wall at C (margin {curv:.3g}): line contact"
+                )
+        else:
+            mu = v["mu"]
+            forces = {"R_C": v["R_C"], "R_D": v["R_D"]}
+            ver.margins["wall_cone"] = mu_l - abs(mu)
+            ratio_err = lambda sgn: abs(mu - sgn * mu_l)  # noqa: E731
+            length = rho * (v["theta_C"] - v["theta_D"])
+            ver.margins["contact_length"] = length
+            if length < -tol:
+                ver.violations.append(f"line contact of negative length {length:.3g}")
+        for name, f in forces.items():
+            ver.margins[f"normal_{name}"] = f
+            if f < -tol:
+                ver.violations.append(f"wall pulls on the rod: {name} = {f:.3g} < 0 (separation)")
+        S = v["dl_A"] - v["s_C"] - rho * v["theta_C"]
+        r["slip_def"] = abs(S - v["S"])
+        dS = S - slip_ref
+        if wall_mode is WallMode.ROLL:
+            r["rolling"] = abs(dS)
+            if ver.margins["wall_cone"] < -tol:
+                ver.violations.append(
+                    f"rolling outside the friction cone (margin {ver.margins['wall_cone']:.3g})"
+                )
+        elif wall_mode is not None:
+            sgn = wall_mode.sign
+            r["sliding_law"] = ratio_err(sgn)
+            if mu_l > 0 and sgn * dS < -tol:
+                ver.violations.append(
+                    f"sliding against the friction force (Delta S = {dS:.3g}, mode {wall_mode.value})"
+                )
+
+    # No penetration, along the whole rod.
+    sh = ch.shape
+    ver.clearance_outer, ver.clearance_inner = _clearances(ch, channel)
+    if ver.clearance_outer < -tol:
+        ver.violations.append(f"rod penetrates the outer wall by {-ver.clearance_outer:.3g}")
+    if ver.clearance_inner < -tol:
+        ver.violations.append(f"rod penetrates the inner wall by {-ver.clearance_inner:.3g}")
+    for name, val in r.items():
+        if not math.isfinite(val) or val > tol:
+            ver.problems.append(f"residual {name} = {val:.3g} exceeds {tol:g}")
+    return ver, sh
+
+
+def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
+    """Minimum clearance to the outer and inner wall, refined on the dense solution."""
+    ox, oy = channel.centre
+    sh = ch.shape
+    dist = np.hypot(sh.x - ox, sh.y - oy)
+    out = [float(np.min(1.0 - dist)), float(np.min(dist - channel.eta))]
+    for s0, s1, sol, _n in ch.sols:
+        if sol is None:
+            continue
+        for k, sign in ((0, -1.0), (1, 1.0)):
+            # clearance(s) = 1 - |r - O| (outer) or |r - O| - eta (inner)
+            def f(sv: float, sign: float = sign, sol=sol) -> float:
+                z = sol(sv)
+                d = math.hypot(z[1] - ox, z[2] - oy)
+                return (1.0 - d) if sign < 0 else (d - channel.eta)
+
+            grid = np.linspace(s0, s1, 41)
+            vals = [f(g) for g in grid]
+            j = int(np.argmin(vals))
+            lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
+            if hi > lo:
+                r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
+                out[k] = min(out[k], float(r.fun), vals[j])
+            else:
+                out[k] = min(out[k], vals[j])
+    return out[0], out[1]
+
+
+def _eval_chain(ch: _Chain, s: np.ndarray) -> np.ndarray:
+    """Re-integrated state at arc lengths ``s`` (nodes on segment ends use the segment they close)."""
+    out = np.empty((4, len(s)))
+    for j, sj in enumerate(s):
+        for s0, s1, sol, _n in ch.sols:
+            if s0 - 1e-14 <= sj <= s1 + 1e-14 and sol is not None:
+                out[:, j] = sol(min(max(sj, s0), s1))
+                break
+        else:
+            out[:, j] = ch.shape(sj)
+    return out
