@@ -128,6 +128,61 @@ class StepResult:
     def to_guess(self) -> Guess:
         return Guess(dict(self.values), self.shape)
 
+    def to_state_dict(self) -> dict:
+        """Everything needed to rebuild this result exactly (JSON floats round-trip)."""
+        return {
+            "format": "elastica_nlp.state/1",
+            "pattern": self.pattern.contact.value,
+            "wall": None if self.pattern.wall is None else self.pattern.wall.value,
+            "wall_mode": None if self.wall_mode is None else self.wall_mode.value,
+            "clamp_mode": self.clamp_mode.value,
+            "control": self.control.value,
+            "value": self.value,
+            "reference": {"slip": self.reference.slip, "dl_B": self.reference.dl_B},
+            "values": {k: (None if math.isnan(v) else v) for k, v in self.values.items()},
+            "status": self.status,
+            "solves": [list(s) for s in self.solves],
+            "discretisation": {"nodes": self.discretisation.nodes, "substeps": self.discretisation.substeps},
+            "x": [float(a) for a in self._x],  # type: ignore[union-attr]
+            "lam_x": [float(a) for a in self._lam_x],  # type: ignore[union-attr]
+            "lam_g": [float(a) for a in self._lam_g],  # type: ignore[union-attr]
+        }
+
+    @classmethod
+    def from_state_dict(
+        cls, d: dict, channel: CircularChannel, friction: Friction, options: SolverOptions | None = None
+    ) -> StepResult:
+        """Inverse of :meth:`to_state_dict`; the verification is recomputed (deterministic)."""
+        if d.get("format") != "elastica_nlp.state/1":
+            raise ValueError(
+                f"not an elastica_nlp state (format {d.get('format')!r}, expected 'elastica_nlp.state/1')"
+            )
+        pattern = Pattern(Contact(d["pattern"]), None if d["wall"] is None else d["wall"])
+        disc = Discretisation(**d["discretisation"])
+        prob = get_problem(pattern, disc)
+        x = np.array(d["x"], dtype=float)
+        if x.shape != (prob.nx,):
+            raise ValueError(f"state has {x.size} variables, the {pattern.label} problem needs {prob.nx}")
+        v = {k: (math.nan if val is None else float(val)) for k, val in d["values"].items()}
+        return _assemble(
+            prob,
+            channel,
+            friction,
+            Control(d["control"]),
+            float(d["value"]),
+            None if d["wall_mode"] is None else WallMode(d["wall_mode"]),
+            ClampMode(d["clamp_mode"]),
+            Reference(**d["reference"]),
+            v,
+            x,
+            np.array(d["lam_x"], dtype=float),
+            np.array(d["lam_g"], dtype=float),
+            d["status"] == "Solve_Succeeded",
+            d["status"],
+            [tuple(s) for s in d["solves"]],
+            options or SolverOptions(),
+        )
+
     def to_dict(self) -> dict:
         """A JSON-ready summary (no arrays but the shape)."""
         return {
@@ -432,6 +487,52 @@ def solve_equilibrium(
     if pattern.contact is not Contact.NONE and pattern.contact is Contact.POINT:
         v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
 
+    res = _assemble(
+        prob,
+        channel,
+        friction,
+        control,
+        value,
+        wall_mode,
+        clamp_mode,
+        reference,
+        v,
+        x,
+        np.asarray(sol["lam_x"]).ravel(),
+        np.asarray(sol["lam_g"]).ravel(),
+        ok,
+        status,
+        solves,
+        opts,
+    )
+    if not res.success and raise_on_failure:
+        raise EquilibriumError(
+            f"no verified equilibrium for {pattern.label}, {control.value} control at {value:g}: {res.message}",
+            res,
+        )
+    return res
+
+
+def _assemble(
+    prob,
+    channel,
+    friction,
+    control,
+    value,
+    wall_mode,
+    clamp_mode,
+    reference,
+    v,
+    x,
+    lam_x,
+    lam_g,
+    ok,
+    status,
+    solves,
+    opts,
+) -> StepResult:
+    """Verify a solution independently and wrap it in a :class:`StepResult`."""
+    pattern, disc = prob.pattern, prob.disc
     nodes = {}
     blocks = prob.unpack(x)
     if pattern.contact is Contact.NONE:
@@ -458,7 +559,7 @@ def solve_equilibrium(
         ver.problems.insert(0, f"Ipopt did not converge: {status}")
     success = ok and ver.ok
     msg = "verified equilibrium" if success else "; ".join(ver.problems + ver.violations)
-    res = StepResult(
+    return StepResult(
         channel=channel,
         friction=friction,
         pattern=pattern,
@@ -477,11 +578,6 @@ def solve_equilibrium(
         solves=solves,
         discretisation=disc,
         _x=x,
-        _lam_x=np.asarray(sol["lam_x"]).ravel(),
-        _lam_g=np.asarray(sol["lam_g"]).ravel(),
+        _lam_x=lam_x,
+        _lam_g=lam_g,
     )
-    if not success and raise_on_failure:
-        raise EquilibriumError(
-            f"no verified equilibrium for {pattern.label}, {control.value} control at {value:g}: {msg}", res
-        )
-    return res

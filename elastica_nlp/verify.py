@@ -220,9 +220,13 @@ def verify(
     s_B0 = 0.5 * psi * (1 + eta)
     r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
     if nodes:
+        # segment k of the NLP is the k-th integrated (free) piece of the re-integration
+        dense = [sol for (_a, _b, sol, _n) in ch.sols if sol is not None]
         err = 0.0
-        for s_nodes, X in nodes.values():
-            err = max(err, float(np.max(np.abs(_eval_chain(ch, s_nodes) - X))))
+        for k, (s_nodes, X) in enumerate(nodes.values()):
+            if k < len(dense):
+                Z = np.stack([dense[k](sv) for sv in s_nodes], axis=1)
+                err = max(err, float(np.max(np.abs(Z - X))))
         r["ode_nodes"] = err
 
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
@@ -331,16 +335,3 @@ def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
             else:
                 out[k] = min(out[k], vals[j])
     return out[0], out[1]
-
-
-def _eval_chain(ch: _Chain, s: np.ndarray) -> np.ndarray:
-    """Re-integrated state at arc lengths ``s`` (nodes on segment ends use the segment they close)."""
-    out = np.empty((4, len(s)))
-    for j, sj in enumerate(s):
-        for s0, s1, sol, _n in ch.sols:
-            if s0 - 1e-14 <= sj <= s1 + 1e-14 and sol is not None:
-                out[:, j] = sol(min(max(sj, s0), s1))
-                break
-        else:
-            out[:, j] = ch.shape(sj)
-    return out

@@ -1,0 +1,450 @@
+"""Path-dependent quasi-static stepping with exact location of pattern transitions.
+
+The stepper carries an explicit state (house style point 8): the last verified equilibrium,
+with its primal-dual solution, contact pattern, friction modes and the rolling references
+(accumulated wall slip S and Delta_l_B). A step to a new input value is solved with the
+friction modes held fixed; the admissibility conditions of those modes are continuous *event
+functions* along that branch (normal forces, cone slacks, curvature margin, clearance, contact
+length). When one changes sign the crossing is located by Brent's method to ``event_xtol``
+in the input, the pattern or mode is switched there and the step continues. Slip reversals
+(sliding -> rolling at the wall, slipping -> stuck at B) are located where the slip rate
+along the sliding branch vanishes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .equilibrium import Guess, Reference, StepResult, solve_equilibrium
+from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
+from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+
+__all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
+
+
+@dataclass(frozen=True)
+class Event:
+    """A located transition: ``kind`` at input value ``input``, from one label to another."""
+
+    kind: str
+    input: float
+    before: str
+    after: str
+    result: StepResult = field(repr=False)
+
+    def to_dict(self) -> dict:
+        v = self.result.values
+        return {
+            "kind": self.kind,
+            "input": self.input,
+            "before": self.before,
+            "after": self.after,
+            "F_A": v["F_A"],
+            "dl": v["dl"],
+            "dl_A": v["dl_A"],
+            "dl_B": v["dl_B"],
+        }
+
+
+@dataclass(frozen=True)
+class StepperState:
+    """Everything needed to continue a path: the last verified equilibrium."""
+
+    result: StepResult
+
+    @property
+    def input(self) -> float:
+        return self.result.value
+
+    @property
+    def reference(self) -> Reference:
+        s = self.result.values.get("S", math.nan)
+        return Reference(slip=s if math.isfinite(s) else 0.0, dl_B=self.result.values["dl_B"])
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (floats round-trip exactly) for :meth:`Stepper.resume`."""
+        return self.result.to_state_dict()
+
+
+@dataclass
+class StepOutcome:
+    """Result of :meth:`Stepper.step`: new state, located events, equilibria in input order."""
+
+    state: StepperState
+    events: list[Event]
+    results: list[StepResult]
+    stopped: bool = False
+
+
+class StepperError(RuntimeError):
+    """The stepper could not continue; carries the last verified state and the path so far."""
+
+    def __init__(self, message: str, state: StepperState, results: list[StepResult], events: list[Event]):
+        super().__init__(message)
+        self.state = state
+        self.results = results
+        self.events = events
+
+
+_OTHER = {Wall.OUTER: Wall.INNER, Wall.INNER: Wall.OUTER}
+
+
+class Stepper:
+    """Quasi-static stepper in force or displacement control.
+
+    Parameters
+    ----------
+    channel, friction
+        Geometry and friction coefficients.
+    control : {'force', 'displacement'}
+        The input is F_A [EI/r_o^2] or Delta_l_A [r_o].
+    event_xtol : float
+        Tolerance on the input at which transitions are located.
+    max_halvings : int
+        Step halvings tried when a step does not converge before giving up.
+    """
+
+    def __init__(
+        self,
+        channel: CircularChannel,
+        friction: Friction,
+        *,
+        control: Control | str,
+        discretisation: Discretisation | None = None,
+        options: SolverOptions | None = None,
+        event_xtol: float = 1e-10,
+        max_halvings: int = 8,
+        max_events_per_step: int = 16,
+    ) -> None:
+        self.channel = channel
+        self.friction = friction
+        self.control = Control(control)
+        self.disc = discretisation or Discretisation()
+        self.opts = options or SolverOptions()
+        self.event_xtol = event_xtol
+        self.max_halvings = max_halvings
+        self.max_events = max_events_per_step
+        self.probe = 1e-6
+
+    # -- state -------------------------------------------------------------------------
+    def init(self, value: float = 0.0) -> StepperState:
+        """The free state at input ``value`` (default: the unloaded mid-radius arc)."""
+        value = check_finite("input", value)
+        r = self._solve(Pattern.free(), None, ClampMode.STICK, value, Reference(), None)
+        if not r.success:
+            raise StepperError(
+                f"no free equilibrium at input {value:g}: {r.message}", StepperState(r), [], []
+            )
+        return StepperState(r)
+
+    def resume(self, data: dict) -> StepperState:
+        """Rebuild a state saved with :meth:`StepperState.to_dict`."""
+        return StepperState(StepResult.from_state_dict(data, self.channel, self.friction, self.opts))
+
+    # -- one solve -----------------------------------------------------------------------
+    def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:
+        return solve_equilibrium(
+            self.channel,
+            self.friction,
+            pattern=pattern,
+            control=self.control,
+            value=u,
+            reference=reference,
+            wall_mode=wall_mode,
+            clamp_mode=clamp_mode,
+            guess=guess,
+            discretisation=self.disc,
+            options=self.opts,
+            raise_on_failure=False,
+        )
+
+    def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:
+        """Solution at input ``u`` on the branch of ``cur`` (same pattern and modes)."""
+        r = cur.result
+        return self._solve(r.pattern, r.wall_mode, r.clamp_mode, u, cur.reference, guess or r)
+
+    # -- event functions ---------------------------------------------------------------
+    def _events(self, r: StepResult) -> dict[str, float]:
+        """Continuous event functions of ``r``'s branch; each is >= 0 while the branch holds."""
+        v, ver = r.values, r.verification
+        mu_l = self.friction.mu_wall
+        e: dict[str, float] = {}
+        pat = r.pattern
+        if pat.contact is Contact.NONE:
+            e["contact_outer"] = ver.clearance_outer
+            e["contact_inner"] = ver.clearance_inner
+        else:
+            rho = self.channel.radius(pat.wall)
+            other = _OTHER[pat.wall]
+            e[f"contact_{other.value}"] = ver.clearance_outer if other is Wall.OUTER else ver.clearance_inner
+            if pat.contact is Contact.POINT:
+                e["separation"] = v["R_C"]
+                kappa = -v["M_C"]
+                e["point_to_line"] = kappa - 1 / rho if pat.wall is Wall.OUTER else 1 / rho - kappa
+                if r.wall_mode is WallMode.ROLL and mu_l > 0:
+                    e["slide_fwd"] = mu_l * v["R_C"] - v["T_C"]
+                    e["slide_bwd"] = mu_l * v["R_C"] + v["T_C"]
+            else:
+                e["line_to_point"] = v["theta_C"] - v["theta_D"]
+                e["release_C"] = v["R_C"]
+                e["release_D"] = v["R_D"]
+                if r.wall_mode is WallMode.ROLL and mu_l > 0:
+                    e["slide_fwd"] = mu_l - v["mu"]
+                    e["slide_bwd"] = mu_l + v["mu"]
+        if r.clamp_mode is ClampMode.STICK:
+            # scaled by the clamp load so that the unloaded clamp (c+- = 0 at F = 0) is no event
+            load = abs(v["P_B"]) + abs(v["Q_B"])
+            e["clamp_out"] = v["c_p"] / load if load > 1e-9 else 1.0
+            e["clamp_in"] = v["c_m"] / load if load > 1e-9 else 1.0
+        return e
+
+    def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]:
+        """Quantities whose sliding direction must persist: name -> (value key, sign)."""
+        out = {}
+        if r.pattern.contact is not Contact.NONE and r.wall_mode in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD):
+            if self.friction.mu_wall > 0:
+                out["slide_to_roll"] = ("S", r.wall_mode.sign)
+        if r.clamp_mode in (ClampMode.SLIP_OUT, ClampMode.SLIP_IN) and self.friction.mu_clamp > 0:
+            out["clamp_stick"] = ("dl_B", r.clamp_mode.sign)
+        return out
+
+    # -- stepping ------------------------------------------------------------------------
+    def step(self, state: StepperState, target: float) -> StepOutcome:
+        """Advance from ``state`` to input ``target``, locating every transition on the way."""
+        target = check_finite("input target", target)
+        cur = state
+        events: list[Event] = []
+        results: list[StepResult] = []
+        n_events = 0
+        while cur.input != target:
+            u0 = cur.input
+            trial, u1 = self._trial(cur, target, results, events)
+            found = self._first_event(cur, trial, u0, u1)
+            if found is None:
+                cur = StepperState(trial)
+                results.append(trial)
+                continue
+            n_events += 1
+            if n_events > self.max_events:
+                raise StepperError(
+                    f"more than {self.max_events} transitions between inputs {state.input:g} and {target:g}"
+                    " (chattering); last state kept",
+                    cur,
+                    results,
+                    events,
+                )
+            kind, u_star, at = found
+            new, stop = self._transition(cur, kind, u_star, at, target, results, events)
+            events.append(Event(kind if not stop else "max_force", u_star, at.label, new.label, new))
+            results.append(new)
+            cur = StepperState(new)
+            if stop:
+                return StepOutcome(cur, events, results, stopped=True)
+        return StepOutcome(cur, events, results)
+
+    def _trial(self, cur, target, results, events) -> tuple[StepResult, float]:
+        u0 = cur.input
+        u1 = target
+        for _ in range(self.max_halvings + 1):
+            r = self._branch(cur, u1)
+            if r.verification.accurate and r.status == "Solve_Succeeded":
+                return r, u1
+            u1 = u0 + 0.5 * (u1 - u0)
+        raise StepperError(
+            f"no converged equilibrium on branch '{cur.result.label}' beyond input {u0:.10g} "
+            f"(tried down to {u1 - u0:.3g} past it): {r.message}",
+            cur,
+            results,
+            events,
+        )
+
+    def _first_event(self, cur: StepperState, trial: StepResult, u0: float, u1: float):
+        """Earliest event between u0 and u1 on the branch of ``cur``: (kind, u*, result at u*)."""
+        e0 = self._events(cur.result)
+        e1 = self._events(trial)
+        cands: list[tuple[float, str, StepResult]] = []
+        cache: dict[float, StepResult] = {u0: cur.result, u1: trial}
+
+        def at(u: float) -> StepResult:
+            if u not in cache:
+                near = min(cache, key=lambda w: abs(w - u))
+                r = self._branch(cur, u, cache[near])
+                if not (r.verification.accurate and r.status == "Solve_Succeeded"):
+                    raise _BranchLost(u, r)
+                cache[u] = r
+            return cache[u]
+
+        thresh = 1e-12
+        for name, val in e1.items():
+            if val >= -thresh:
+                continue
+            v0 = e0.get(name, math.nan)
+            lo = u0
+            if not math.isfinite(v0) or v0 <= thresh:
+                # the branch starts on this event's boundary (e.g. just after a transition, where a
+                # contact force or cone slack is zero): look just past the start before deciding
+                lo = u0 + self.probe * math.copysign(1.0, u1 - u0)
+                if abs(lo - u0) >= abs(u1 - u0) or self._events(at(lo))[name] <= thresh:
+                    cands.append((u0, name, cur.result))
+                    continue
+            try:
+                us = brentq(
+                    lambda u, name=name: self._events(at(u))[name], lo, u1, xtol=self.event_xtol, rtol=1e-15
+                )
+            except _BranchLost as exc:
+                us = exc.u
+            cands.append((us, name, at(us) if us in cache else self._branch(cur, us)))
+        d = math.copysign(1.0, u1 - u0)
+        for name, (key, sgn) in self._rates(cur.result).items():
+            base = cur.result.values[key]
+            h = self.probe * d
+            if sgn * (trial.values[key] - base) >= -thresh:
+                continue
+
+            def rate(u: float, key=key, sgn=sgn, h=h) -> float:
+                a, b = at(u), at(u + h)
+                return sgn * (b.values[key] - a.values[key]) / abs(h)
+
+            if rate(u0) <= 0:
+                cands.append((u0, name, cur.result))
+                continue
+            # the slip reversed inside the step: find where its rate vanishes
+            grid = np.linspace(u0, u1 - h, 9)
+            rates = [rate(u) for u in grid]
+            k = (
+                next(i for i, r in enumerate(rates) if r <= 0)
+                if any(r <= 0 for r in rates)
+                else len(grid) - 1
+            )
+            us = brentq(rate, grid[max(k - 1, 0)], grid[k], xtol=self.event_xtol) if k > 0 else u0
+            cands.append((us, name, at(us)))
+        if not cands:
+            return None
+        us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
+        return name, us, r
+
+    # -- transitions ---------------------------------------------------------------------
+    def _transition(self, cur, kind, u, at: StepResult, target, results, events) -> tuple[StepResult, bool]:
+        """New pattern and modes at the transition point ``u``; True if the path must stop."""
+        pat, wm, cm = at.pattern, at.wall_mode, at.clamp_mode
+        v = at.values
+        ref = Reference(slip=v["S"] if math.isfinite(v.get("S", math.nan)) else 0.0, dl_B=v["dl_B"])
+        guess: StepResult | Guess = at
+        if kind in ("contact_outer", "contact_inner"):
+            wall = Wall.OUTER if kind == "contact_outer" else Wall.INNER
+            pat, wm = Pattern.point(wall), WallMode.ROLL
+            # the touching configuration, without the rolling condition (T = mu R = 0 there),
+            # fixes the material point that touches and so the slip reference S of the new contact
+            touch = self._solve(pat, WallMode.SLIDE_FWD, cm, u, ref, _touch_guess(self.channel, at, wall))
+            if not touch.verification.accurate:
+                raise StepperError(
+                    f"contact with the {wall.value} wall at input {u:.10g}: {touch.message}",
+                    cur,
+                    results,
+                    events,
+                )
+            guess = touch
+            ref = Reference(slip=touch.values["S"], dl_B=v["dl_B"])
+        elif kind == "separation":
+            pat, wm = Pattern.free(), None
+            guess = at.to_guess()
+        elif kind == "point_to_line":
+            pat = Pattern.line(pat.wall)
+            guess = at.to_guess()
+        elif kind == "line_to_point":
+            pat = Pattern.point(pat.wall)
+            g = at.to_guess()
+            g.values["R_C"] = v["R_C"] + v["R_D"]
+            g.values["T_C"] = v["T_C"] + v["T_D"]
+            guess = g
+        elif kind == "slide_fwd":
+            wm = WallMode.SLIDE_FWD
+        elif kind == "slide_bwd":
+            wm = WallMode.SLIDE_BWD
+        elif kind == "slide_to_roll":
+            wm = WallMode.ROLL
+        elif kind in ("clamp_out", "clamp_in"):
+            if self.control is Control.FORCE:
+                return at, True
+            cm = ClampMode.SLIP_OUT if kind == "clamp_out" else ClampMode.SLIP_IN
+        elif kind == "clamp_stick":
+            cm = ClampMode.STICK
+        else:
+            raise StepperError(
+                f"transition '{kind}' at input {u:.10g} from '{at.label}' is not modelled "
+                "(e.g. contact with both walls, or a line contact releasing at one end)",
+                StepperState(at),
+                results,
+                events,
+            )
+        new = self._solve(pat, wm, cm, u, ref, guess)
+        if not new.success:
+            raise StepperError(
+                f"after '{kind}' at input {u:.10g}: no verified '{pat.label}' equilibrium: {new.message}",
+                cur,
+                results,
+                events,
+            )
+        # friction state just past the transition: stick first, slide if the cone says so
+        new = self._settle_modes(new, u, target)
+        return new, False
+
+    def _settle_modes(self, new: StepResult, u: float, target: float) -> StepResult:
+        d = math.copysign(self.probe, target - u)
+        st = StepperState(new)
+        for _ in range(4):
+            r = st.result
+            probe = self._branch(st, u + d)
+            wm, cm = r.wall_mode, r.clamp_mode
+            v, v0 = probe.values, r.values
+            mu_l = self.friction.mu_wall
+            if r.pattern.contact is not Contact.NONE and mu_l > 0:
+                ratio = v["mu"]
+                if wm is WallMode.ROLL and abs(ratio) > mu_l:
+                    wm = WallMode.SLIDE_FWD if ratio > 0 else WallMode.SLIDE_BWD
+                elif wm in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD) and wm.sign * (v["S"] - v0["S"]) < 0:
+                    wm = WallMode.ROLL
+            if r.clamp_mode is ClampMode.STICK and self.control is Control.DISPLACEMENT:
+                if v["c_p"] < 0:
+                    cm = ClampMode.SLIP_OUT
+                elif v["c_m"] < 0:
+                    cm = ClampMode.SLIP_IN
+            elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0:
+                cm = ClampMode.STICK
+            if (wm, cm) == (r.wall_mode, r.clamp_mode):
+                return r
+            nr = self._solve(r.pattern, wm, cm, u, st.reference, r)
+            if not nr.success:
+                return r
+            st = StepperState(nr)
+        return st.result
+
+
+class _BranchLost(Exception):
+    def __init__(self, u: float, r: StepResult) -> None:
+        self.u, self.r = u, r
+
+
+def _touch_guess(channel: CircularChannel, free: StepResult, wall: Wall) -> Guess:
+    """Guess for a point contact at first touch: the free shape, contact at its closest approach."""
+    sh = free.shape
+    ox, oy = channel.centre
+    d = np.hypot(sh.x - ox, sh.y - oy)
+    k = int(np.argmax(d)) if wall is Wall.OUTER else int(np.argmin(d))
+    # refine on the fine grid with a parabola through the neighbours
+    s_c = float(sh.s[k])
+    if 0 < k < len(sh.s) - 1:
+        s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
+        den = d3[0] - 2 * d3[1] + d3[2]
+        if den != 0:
+            s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
+    th_c = float(sh(np.array([s_c]))[0, 0])
+    rho = channel.radius(wall)
+    vals = dict(free.values)
+    vals.update(s_C=s_c, theta_C=th_c, R_C=0.0, T_C=0.0, mu=0.0)
+    vals["S"] = vals["dl_A"] - s_c - rho * th_c
+    return Guess(vals, sh)
