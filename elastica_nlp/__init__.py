@@ -1,0 +1,55 @@
+"""elastica_nlp: a guidewire as a planar elastica in a channel with friction (Liu & Chen 2012).
+
+Quasi-static equilibria are multiple-shooting NLPs in CasADi solved by Ipopt; a stepper carries
+the path-dependent friction state and locates contact-pattern transitions exactly.
+"""
+
+from .equilibrium import EquilibriumError, Guess, Reference, StepResult, arc_guess, solve_equilibrium
+from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
+from .paths import (
+    MaxInsertion,
+    Path,
+    displacement_history,
+    load_unload,
+    max_insertion,
+    sinusoid,
+    sinusoid_input,
+)
+from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
+from .units import PAPER_BENCH, PhysicalSetup
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CircularChannel",
+    "ClampMode",
+    "Contact",
+    "Control",
+    "Discretisation",
+    "EquilibriumError",
+    "Event",
+    "Friction",
+    "Guess",
+    "MaxInsertion",
+    "PAPER_BENCH",
+    "Path",
+    "Pattern",
+    "PhysicalSetup",
+    "Reference",
+    "SolverOptions",
+    "StepOutcome",
+    "StepResult",
+    "Stepper",
+    "StepperError",
+    "StepperState",
+    "Wall",
+    "WallMode",
+    "arc_guess",
+    "displacement_history",
+    "load_unload",
+    "max_insertion",
+    "sinusoid",
+    "sinusoid_input",
+    "solve_equilibrium",
+]

@@ -507,7 +507,8 @@ def solve_equilibrium(
     )
     if not res.success and raise_on_failure:
         raise EquilibriumError(
-            f"no verified equilibrium for {pattern.label}, {control.value} control at {value:g}: {res.message}",
+            f"no verified equilibrium for {pattern.label}, {control.value} control "
+            f"at {value:g}: {res.message}",
             res,
         )
     return res

@@ -197,9 +197,11 @@ class Stepper:
                     e["slide_bwd"] = mu_l + v["mu"]
         if r.clamp_mode is ClampMode.STICK:
             # scaled by the clamp load so that the unloaded clamp (c+- = 0 at F = 0) is no event
+            # (|Q_B| itself, not the NLP's slack, whose sign of Q_B is a parameter)
             load = abs(v["P_B"]) + abs(v["Q_B"])
-            e["clamp_out"] = v["c_p"] / load if load > 1e-9 else 1.0
-            e["clamp_in"] = v["c_m"] / load if load > 1e-9 else 1.0
+            cap = self.friction.mu_clamp * abs(v["Q_B"])
+            e["clamp_out"] = (cap - v["P_B"]) / load if load > 1e-9 else 1.0
+            e["clamp_in"] = (cap + v["P_B"]) / load if load > 1e-9 else 1.0
         return e
 
     def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]:
@@ -340,6 +342,10 @@ class Stepper:
             # the touching configuration, without the rolling condition (T = mu R = 0 there),
             # fixes the material point that touches and so the slip reference S of the new contact
             touch = self._solve(pat, WallMode.SLIDE_FWD, cm, u, ref, _touch_guess(self.channel, at, wall))
+            if touch.verification.accurate:
+                # the free and the point-contact discretisations touch at inputs a few 1e-9 apart:
+                # take the onset where the contact branch itself has R_C = 0
+                u, touch = self._zero_of(touch, "R_C", u, target)
             if not touch.verification.accurate:
                 raise StepperError(
                     f"contact with the {wall.value} wall at input {u:.10g}: {touch.message}",
@@ -393,6 +399,26 @@ class Stepper:
         new = self._settle_modes(new, u, target)
         return new, False
 
+    def _zero_of(self, r: StepResult, key: str, u: float, target: float) -> tuple[float, StepResult]:
+        """Secant iterations for ``r.values[key] = 0`` on ``r``'s branch near input ``u``."""
+        st = StepperState(r)
+        h = math.copysign(self.probe, target - u)
+        best = (abs(r.values[key]), u, r)
+        u0, f0 = u, r.values[key]
+        u1 = u + h
+        r1 = self._solve(r.pattern, r.wall_mode, r.clamp_mode, u1, st.reference, r)
+        for _ in range(8):
+            if not r1.verification.accurate:
+                break
+            f1 = r1.values[key]
+            if abs(f1) < best[0]:
+                best = (abs(f1), u1, r1)
+            if abs(f1) < 1e-13 or f1 == f0:
+                break
+            u0, f0, u1 = u1, f1, u1 - f1 * (u1 - u0) / (f1 - f0)
+            r1 = self._solve(r.pattern, r.wall_mode, r.clamp_mode, u1, st.reference, r1)
+        return best[1], best[2]
+
     def _settle_modes(self, new: StepResult, u: float, target: float) -> StepResult:
         d = math.copysign(self.probe, target - u)
         st = StepperState(new)
@@ -409,9 +435,10 @@ class Stepper:
                 elif wm in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD) and wm.sign * (v["S"] - v0["S"]) < 0:
                     wm = WallMode.ROLL
             if r.clamp_mode is ClampMode.STICK and self.control is Control.DISPLACEMENT:
-                if v["c_p"] < 0:
+                cap = self.friction.mu_clamp * abs(v["Q_B"])
+                if v["P_B"] > cap:
                     cm = ClampMode.SLIP_OUT
-                elif v["c_m"] < 0:
+                elif v["P_B"] < -cap:
                     cm = ClampMode.SLIP_IN
             elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0:
                 cm = ClampMode.STICK
