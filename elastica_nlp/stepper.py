@@ -200,8 +200,11 @@ class Stepper:
             # (|Q_B| itself, not the NLP's slack, whose sign of Q_B is a parameter)
             load = abs(v["P_B"]) + abs(v["Q_B"])
             cap = self.friction.mu_clamp * abs(v["Q_B"])
-            e["clamp_out"] = (cap - v["P_B"]) / load if load > 1e-9 else 1.0
-            e["clamp_in"] = (cap + v["P_B"]) / load if load > 1e-9 else 1.0
+            # Re-armed just beyond the limit (DESIGN.md): after a reversal B stays exactly at its
+            # friction limit (a rolling line contact freezes D-B), which is stuck, not slipping.
+            arm = 1e-10
+            e["clamp_out"] = (cap - v["P_B"]) / load + arm if load > 1e-9 else 1.0
+            e["clamp_in"] = (cap + v["P_B"]) / load + arm if load > 1e-9 else 1.0
         return e
 
     def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]:
@@ -435,12 +438,15 @@ class Stepper:
                 elif wm in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD) and wm.sign * (v["S"] - v0["S"]) < 0:
                     wm = WallMode.ROLL
             if r.clamp_mode is ClampMode.STICK and self.control is Control.DISPLACEMENT:
-                cap = self.friction.mu_clamp * abs(v["Q_B"])
-                if v["P_B"] > cap:
+                e = self._events(probe)  # re-armed just beyond the limit, as on the branch
+                if e["clamp_out"] < 0:
                     cm = ClampMode.SLIP_OUT
-                elif v["P_B"] < -cap:
+                elif e["clamp_in"] < 0:
                     cm = ClampMode.SLIP_IN
-            elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0:
+            elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (
+                v["dl_B"] - v0["dl_B"]
+            ) < 0.5 * abs(d):
+                # the output no longer follows the input (rigid-body rate 1): B sticks again
                 cm = ClampMode.STICK
             if (wm, cm) == (r.wall_mode, r.clamp_mode):
                 return r
