@@ -155,8 +155,8 @@ class Discretisation:
         Classical Runge-Kutta (order 4) steps inside each shooting interval (>= 1).
     """
 
-    nodes: int = 24
-    substeps: int = 3
+    nodes: int = 32
+    substeps: int = 4
 
     def __post_init__(self) -> None:
         for name, lo in (("nodes", 2), ("substeps", 1)):

@@ -141,14 +141,29 @@ def _direction_sign(direction: str) -> float:
     return 1.0 if direction == "push" else -1.0
 
 
-def _load(st: Stepper, state: StepperState, sgn: float, dF: float, F_limit: float, progress: Progress | None):
-    """Raise |F_A| by dF until clamp B slips (or F_limit); returns (state, results, events, stopped)."""
+def _load(
+    st: Stepper,
+    state: StepperState,
+    sgn: float,
+    dF: float,
+    F_limit: float,
+    progress: Progress | None,
+    growth: float = 0.0,
+):
+    """Raise |F_A| until clamp B slips (or F_limit); returns (state, results, events, stopped).
+
+    Increments are ``dF`` (the paper's grid), or with ``growth`` > 0 the larger of ``dF`` and
+    ``growth * |F_A|``: transitions are located exactly whatever the increment, so a search for
+    the slip of B need not crawl through large forces.
+    """
     results: list[StepResult] = [state.result]
     events: list[Event] = []
     k = 0
+    F = 0.0
     while True:
         k += 1
-        target = sgn * min(k * dF, F_limit)
+        F = min(k * dF, F_limit) if growth == 0.0 else min(F + max(dF, growth * F), F_limit)
+        target = sgn * F
         try:
             out = st.step(state, target)
         except StepperError as exc:
@@ -160,7 +175,7 @@ def _load(st: Stepper, state: StepperState, sgn: float, dF: float, F_limit: floa
         state = out.state
         if progress:
             progress(f"F_A = {state.input:+.4f}  dl = {state.result['dl']:+.6f}  {state.result.label}")
-        if out.stopped or abs(target) >= F_limit:
+        if out.stopped or F >= F_limit:
             return state, results, events, out.stopped
 
 
@@ -170,7 +185,7 @@ def load_unload(
     *,
     direction: str = "push",
     dF: float = 0.1,
-    F_limit: float = 200.0,
+    F_limit: float = 50.0,
     discretisation: Discretisation | None = None,
     options: SolverOptions | None = None,
     progress: Progress | None = None,
@@ -242,7 +257,7 @@ def max_insertion(
     *,
     direction: str = "push",
     dF: float = 0.1,
-    F_limit: float = 200.0,
+    F_limit: float = 50.0,
     discretisation: Discretisation | None = None,
     options: SolverOptions | None = None,
     progress: Progress | None = None,
@@ -251,7 +266,7 @@ def max_insertion(
     sgn = _direction_sign(direction)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
-    state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress)
+    state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress, growth=0.25)
     path = Path(channel, friction, Control.FORCE, results, events, kind="max_insertion")
     if not stopped:
         raise StepperError(

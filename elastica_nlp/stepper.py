@@ -128,6 +128,7 @@ class Stepper:
         self.event_xtol = event_xtol
         self.max_halvings = max_halvings
         self.max_events = max_events_per_step
+        self.max_refinements = 2
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
@@ -147,20 +148,40 @@ class Stepper:
 
     # -- one solve -----------------------------------------------------------------------
     def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:
-        return solve_equilibrium(
-            self.channel,
-            self.friction,
-            pattern=pattern,
-            control=self.control,
-            value=u,
-            reference=reference,
-            wall_mode=wall_mode,
-            clamp_mode=clamp_mode,
-            guess=guess,
-            discretisation=self.disc,
-            options=self.opts,
-            raise_on_failure=False,
-        )
+        def run(disc, guess):
+            return solve_equilibrium(
+                self.channel,
+                self.friction,
+                pattern=pattern,
+                control=self.control,
+                value=u,
+                reference=reference,
+                wall_mode=wall_mode,
+                clamp_mode=clamp_mode,
+                guess=guess,
+                discretisation=disc,
+                options=self.opts,
+                raise_on_failure=False,
+            )
+
+        r = run(self.disc, guess)
+        # Converged but the independent re-integration disagrees beyond verify_tol: the grid is
+        # too coarse for this shape (large forces make boundary layers). Refine, and keep the
+        # finer grid for the rest of the path.
+        refinements = 0
+        while (
+            r.status == "Solve_Succeeded"
+            and not r.verification.accurate
+            and refinements < self.max_refinements
+            and all(p.startswith("residual") for p in r.verification.problems)
+        ):
+            refinements += 1
+            finer = Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
+            r2 = run(finer, r.to_guess())
+            if not r2.verification.accurate:
+                break
+            self.disc, r = finer, r2
+        return r
 
     def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:
         """Solution at input ``u`` on the branch of ``cur`` (same pattern and modes)."""
@@ -227,8 +248,22 @@ class Stepper:
         n_events = 0
         while cur.input != target:
             u0 = cur.input
-            trial, u1 = self._trial(cur, target, results, events)
-            found = self._first_event(cur, trial, u0, u1)
+            goal = target
+            for _ in range(self.max_halvings + 1):
+                trial, u1 = self._trial(cur, goal, results, events)
+                try:
+                    found = self._first_event(cur, trial, u0, u1)
+                    break
+                except _BranchLost as exc:
+                    goal = u0 + 0.5 * (exc.u - u0)
+            else:
+                raise StepperError(
+                    f"branch '{cur.result.label}' is lost between inputs {u0:.10g} and {goal:.10g} while "
+                    "locating a transition",
+                    cur,
+                    results,
+                    events,
+                )
             if found is None:
                 cur = StepperState(trial)
                 results.append(trial)
@@ -296,13 +331,12 @@ class Stepper:
                 if abs(lo - u0) >= abs(u1 - u0) or self._events(at(lo))[name] <= thresh:
                     cands.append((u0, name, cur.result))
                     continue
-            try:
-                us = brentq(
-                    lambda u, name=name: self._events(at(u))[name], lo, u1, xtol=self.event_xtol, rtol=1e-15
-                )
-            except _BranchLost as exc:
-                us = exc.u
-            cands.append((us, name, at(us) if us in cache else self._branch(cur, us)))
+            # a branch lost inside the bracket propagates (_BranchLost): the step is then retried
+            # shorter, never taken as the event location
+            us = brentq(
+                lambda u, name=name: self._events(at(u))[name], lo, u1, xtol=self.event_xtol, rtol=1e-15
+            )
+            cands.append((us, name, at(us)))
         d = math.copysign(1.0, u1 - u0)
         for name, (key, sgn) in self._rates(cur.result).items():
             base = cur.result.values[key]

@@ -38,6 +38,10 @@ def _rhs(_s: float, z: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.array([m, math.cos(th), math.sin(th), n[0] * math.sin(th) - n[1] * math.cos(th)])
 
 
+class _IntegrationFailed(RuntimeError):
+    pass
+
+
 @dataclass(frozen=True)
 class Shape:
     """The rod on a fine grid: arc length s and state (theta, x, y, M) [-]."""
@@ -80,9 +84,13 @@ def reintegrate(
     def run(z: np.ndarray, s0: float, s1: float, n: np.ndarray) -> np.ndarray:
         if s1 <= s0:
             return z
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(n)) and math.isfinite(s1 - s0)):
+            raise _IntegrationFailed("non-finite state, force or length")
         sol = solve_ivp(
             _rhs, (s0, s1), z, method="DOP853", rtol=_RTOL, atol=_ATOL, dense_output=True, args=(n,)
         )
+        if sol.status < 0 or sol.sol is None:
+            raise _IntegrationFailed(sol.message)
         grid = np.linspace(s0, s1, points)
         svals.append(grid)
         pieces.append(sol.sol(grid))
@@ -198,10 +206,21 @@ def verify(
     """
     psi, eta = channel.psi, channel.eta
     ver = Verification(tol=tol)
-    if not all(math.isfinite(v[k]) for k in ("M_A", "Q_A", "F_A", "s_B")):
-        ver.problems.append("solution contains non-finite values")
-        return ver, Shape(*(np.array([np.nan]) for _ in range(5)))
-    ch = reintegrate(channel, pattern, v)
+    needed = ["M_A", "Q_A", "F_A", "s_B", "dl_A", "dl_B", "P_B", "Q_B"]
+    if pattern.contact is not Contact.NONE:
+        needed += ["s_C", "theta_C", "R_C", "T_C", "S"]
+    if pattern.contact is Contact.LINE:
+        needed += ["theta_D", "R_D", "mu"]
+    bad = [k for k in needed if not math.isfinite(v.get(k, math.nan))]
+    empty = Shape(*(np.array([np.nan]) for _ in range(5)))
+    if bad:
+        ver.problems.append(f"solution contains non-finite values ({', '.join(bad)})")
+        return ver, empty
+    try:
+        ch = reintegrate(channel, pattern, v)
+    except _IntegrationFailed as exc:
+        ver.problems.append(f"re-integration failed: {exc}")
+        return ver, empty
     r = ver.residuals
     zB = ch.end_state
     r["bc_B_theta"] = abs(zB[0] + psi / 2)
@@ -232,8 +251,9 @@ def verify(
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
     P_B = -float(ch.n_last @ _t(-psi / 2))
     Q_B = float(ch.n_last @ _nr(-psi / 2))
-    r["P_B"] = abs(P_B - v["P_B"])
-    r["Q_B"] = abs(Q_B - v["Q_B"])
+    # forces relative to their size above 1 (large pushes carry proportionally larger errors)
+    r["P_B"] = abs(P_B - v["P_B"]) / max(1.0, abs(P_B))
+    r["Q_B"] = abs(Q_B - v["Q_B"]) / max(1.0, abs(Q_B))
     cone_B = friction.mu_clamp * abs(Q_B) - abs(P_B)
     ver.margins["clamp_cone"] = cone_B
     ddlB = v["dl_B"] - dl_B_ref

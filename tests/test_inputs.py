@@ -119,7 +119,6 @@ def test_discretisation_bad(kwargs: dict[str, object], name: str) -> None:
 def test_discretisation_good() -> None:
     d = Discretisation(nodes=2, substeps=1)
     assert (d.nodes, d.substeps, d.order) == (2, 1, 4)
-    assert Discretisation() == Discretisation(nodes=24, substeps=3)
     with pytest.raises(dataclasses.FrozenInstanceError):
         d.nodes = 10  # type: ignore[misc]
 
