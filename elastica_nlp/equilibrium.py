@@ -295,17 +295,16 @@ def _bounds(
         lbx[ix(name)] = 0.0
 
     fix("F_A" if control is Control.FORCE else "dl_A", value)
-    # Clamp B: complementarity pair (b+, c+), (b-, c-) (docs/model.md).
-    if friction.mu_clamp == 0.0:
+    # Clamp B: complementarity pair (b+, c+), (b-, c-) (docs/model.md). Stuck (always in force
+    # control): b+- = 0 and the slacks c+- are free, so that they can serve as event functions.
+    if control is Control.FORCE or clamp_mode is ClampMode.STICK:
+        fix("b_p"), fix("b_m")
+    elif friction.mu_clamp == 0.0:
         # c+ + c- = 2 mu_B |Q_B| = 0: fixing c+ fixes c- too (fixing both is redundant)
         fix("c_p"), fix("b_m")
-        if control is Control.FORCE:
-            fix("b_p")
     elif clamp_mode is None:
         for k in ("b_p", "b_m", "c_p", "c_m"):
             pos(k)
-    elif clamp_mode is ClampMode.STICK:
-        fix("b_p"), fix("b_m")
     elif clamp_mode is ClampMode.SLIP_OUT:
         fix("c_p"), fix("b_m")
     else:

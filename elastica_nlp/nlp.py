@@ -269,7 +269,8 @@ class EquilibriumProblem:
                     warm_start_mult_bound_push=1e-12,
                     mu_strategy="monotone",
                 )
-            opts = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
+            # evaluation warnings (NaN on a trial point) are Ipopt's business: it backtracks
+            opts = {"ipopt": ipopt, "print_time": False, "error_on_fail": False, "show_eval_warnings": False}
             self._solvers[key] = ca.nlpsol(self._name(warm), "ipopt", self.nlp, opts)
         return self._solvers[key]
 

@@ -108,7 +108,7 @@ class Path:
 
     def summary(self) -> dict:
         dlB = self.column("dl_B")
-        return {
+        out = {
             "kind": self.kind,
             "control": self.control.value,
             "psi_deg": self.channel.psi_deg,
@@ -121,8 +121,12 @@ class Path:
             "output_top": float(np.max(dlB)),
             "output_valley": float(-np.min(dlB)),
             "lost_motion": self.lost_motion(),
-            **self.meta,
+            **{k: v for k, v in self.meta.items() if k != "final_state"},
         }
+        if self.control is Control.FORCE:  # B is stuck throughout: output quantities mean nothing
+            for k in ("output_top", "output_valley", "lost_motion"):
+                out.pop(k)
+        return out
 
     def to_csv(self, path) -> None:
         write_csv(path, self.rows(), ROW_COLUMNS)
@@ -196,9 +200,7 @@ def load_unload(
     the force cannot rise further), then lowered in the same increments back to zero.
     """
     sgn = _direction_sign(direction)
-    dF = check_finite("dF", dF, "EI/r_o^2")
-    if dF <= 0:
-        raise ValueError(f"dF must be > 0 [EI/r_o^2], got {dF!r}")
+    dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
     state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress)
@@ -207,7 +209,12 @@ def load_unload(
     # unload on the paper's grid: first down to the next multiple of dF, then by dF to zero
     grid = [sgn * k * dF for k in range(n, 0, -1) if k * dF < abs(F_max) - 1e-12] + [0.0]
     for target in grid:
-        out = st.step(state, target)
+        try:
+            out = st.step(state, target)
+        except StepperError as exc:
+            exc.results = results + exc.results
+            exc.events = events + exc.events
+            raise
         results += out.results
         events += out.events
         state = out.state
@@ -215,6 +222,16 @@ def load_unload(
             progress(f"F_A = {state.input:+.4f}  dl = {state.result['dl']:+.6f}  {state.result.label}")
     meta = {"F_max": F_max, "dl_max": _dl_at(events), "B_slipped": stopped, "direction": direction}
     return Path(channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta)
+
+
+def _check_force_steps(dF: float, F_limit: float) -> tuple[float, float]:
+    dF = check_finite("dF", dF, "EI/r_o^2")
+    F_limit = check_finite("F_limit", F_limit, "EI/r_o^2")
+    if dF <= 0:
+        raise ValueError(f"dF must be > 0 [EI/r_o^2], got {dF!r}")
+    if F_limit <= 0:
+        raise ValueError(f"F_limit must be > 0 [EI/r_o^2], got {F_limit!r}")
+    return dF, F_limit
 
 
 def _dl_at(events: Sequence[Event]) -> float | None:
@@ -264,6 +281,7 @@ def max_insertion(
 ) -> MaxInsertion:
     """Delta_l_max^(C) (``direction='push'``) or Delta_l_max^(T) (``'pull'``), Section 4 and Figs 9-11."""
     sgn = _direction_sign(direction)
+    dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
     state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress, growth=0.25)
@@ -370,6 +388,7 @@ def sinusoid(
 ) -> Path:
     """Sinusoidal input Delta_l_A = amplitude sin(2 pi t) (Fig. 7); the output Delta_l_B lags."""
     u = sinusoid_input(amplitude, cycles, steps_per_quarter)
+    t = np.linspace(0.0, cycles, u.size)
     path = displacement_history(
         channel,
         friction,
@@ -380,6 +399,6 @@ def sinusoid(
         on_step=on_step,
     )
     path.kind = "sinusoid"
-    path.meta.update(amplitude=amplitude, cycles=cycles)
+    path.meta.update(amplitude=amplitude, cycles=cycles, steps_per_quarter=steps_per_quarter, t=t.tolist())
     path.meta["stuck_fraction"] = float(np.mean([r.clamp_mode is ClampMode.STICK for r in path.results]))
     return path

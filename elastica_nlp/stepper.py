@@ -83,14 +83,26 @@ class StepOutcome:
 class StepperError(RuntimeError):
     """The stepper could not continue; carries the last verified state and the path so far."""
 
-    def __init__(self, message: str, state: StepperState, results: list[StepResult], events: list[Event]):
+    def __init__(
+        self,
+        message: str,
+        state: StepperState,
+        results: list[StepResult],
+        events: list[Event],
+        *,
+        kind: str = "failure",
+    ):
         super().__init__(message)
         self.state = state
         self.results = results
         self.events = events
+        #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter"
+        self.kind = kind
 
 
 _OTHER = {Wall.OUTER: Wall.INNER, Wall.INNER: Wall.OUTER}
+#: Ipopt statuses accepted when the independent verification also passes
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class Stepper:
@@ -117,12 +129,22 @@ class Stepper:
         discretisation: Discretisation | None = None,
         options: SolverOptions | None = None,
         event_xtol: float = 1e-10,
-        max_halvings: int = 8,
+        max_halvings: int = 6,
         max_events_per_step: int = 16,
     ) -> None:
         self.channel = channel
         self.friction = friction
         self.control = Control(control)
+        if (
+            self.control is Control.DISPLACEMENT
+            and abs(friction.mu_clamp * math.tan(channel.psi / 2) - 1.0) < 1e-9
+        ):
+            raise ValueError(
+                f"mu_clamp = {friction.mu_clamp!r} equals cot(psi/2) for psi = {channel.psi_deg:g} deg: "
+                "the free rod is exactly at the clamp's friction limit at every load, so Delta_l_B is "
+                "not determined (degenerate); use a mu_clamp that differs from cot(psi/2) by more "
+                "than 1e-9 [dimensionless]"
+            )
         self.disc = discretisation or Discretisation()
         self.opts = options or SolverOptions()
         self.event_xtol = event_xtol
@@ -170,10 +192,12 @@ class Stepper:
         # finer grid for the rest of the path.
         refinements = 0
         while (
-            r.status == "Solve_Succeeded"
+            r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
             and all(p.startswith("residual") for p in r.verification.problems)
+            # a grid effect is a residual near the tolerance, not a wrong solution
+            and r.verification.max_residual < 1e3 * self.opts.verify_tol
         ):
             refinements += 1
             finer = Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
@@ -265,6 +289,17 @@ class Stepper:
                     events,
                 )
             if found is None:
+                if not trial.success:
+                    # a violation no event function watches (e.g. a second contact on the same
+                    # wall): never returned as an equilibrium
+                    raise StepperError(
+                        f"at input {u1:.10g} the '{trial.label}' equilibrium is not admissible and no "
+                        f"modelled transition explains it: {trial.message}",
+                        cur,
+                        results,
+                        events,
+                        kind="unmodelled",
+                    )
                 cur = StepperState(trial)
                 results.append(trial)
                 continue
@@ -276,6 +311,7 @@ class Stepper:
                     cur,
                     results,
                     events,
+                    kind="chatter",
                 )
             kind, u_star, at = found
             new, stop = self._transition(cur, kind, u_star, at, target, results, events)
@@ -289,18 +325,41 @@ class Stepper:
     def _trial(self, cur, target, results, events) -> tuple[StepResult, float]:
         u0 = cur.input
         u1 = target
-        for _ in range(self.max_halvings + 1):
-            r = self._branch(cur, u1)
-            if r.verification.accurate and r.status == "Solve_Succeeded":
-                return r, u1
+        tried = []
+        for k in range(self.max_halvings + 1):
+            # retries: the primal-dual warm start; at the first two step sizes also a cold start
+            # from the shape alone; then shorter steps
+            guesses = (cur.result, cur.result.to_guess()) if k < 2 else (cur.result,)
+            for guess in guesses:
+                r = self._branch(cur, u1, guess)
+                if r.verification.accurate and r.status in _CONVERGED:
+                    return r, u1
+            tried.append(u1)
             u1 = u0 + 0.5 * (u1 - u0)
+        kind = "fold" if self._looks_like_fold(cur, results) else "no_convergence"
+        what = (
+            "the input passes a limit point (fold / snap-through): no nearby equilibrium on this branch"
+            if kind == "fold"
+            else "no converged equilibrium"
+        )
         raise StepperError(
-            f"no converged equilibrium on branch '{cur.result.label}' beyond input {u0:.10g} "
-            f"(tried down to {u1 - u0:.3g} past it): {r.message}",
+            f"{what} on branch '{cur.result.label}' beyond input {u0:.10g} "
+            f"(tried {len(tried)} steps down to {tried[-1] - u0:.3g} past it): {r.message}",
             cur,
             results,
             events,
+            kind=kind,
         )
+
+    def _looks_like_fold(self, cur: StepperState, results: list[StepResult]) -> bool:
+        """A limit point of the input: d(input)/d(Delta_l) has collapsed along the last steps."""
+        pts = [r for r in results if r.pattern == cur.result.pattern][-3:]
+        if len(pts) < 3:
+            return False
+        (a, b, c) = pts
+        s1 = (b.value - a.value) / ((b.values["dl"] - a.values["dl"]) or math.inf)
+        s2 = (c.value - b.value) / ((c.values["dl"] - b.values["dl"]) or math.inf)
+        return abs(s2) < 0.2 * abs(s1)
 
     def _first_event(self, cur: StepperState, trial: StepResult, u0: float, u1: float):
         """Earliest event between u0 and u1 on the branch of ``cur``: (kind, u*, result at u*)."""
@@ -313,7 +372,7 @@ class Stepper:
             if u not in cache:
                 near = min(cache, key=lambda w: abs(w - u))
                 r = self._branch(cur, u, cache[near])
-                if not (r.verification.accurate and r.status == "Solve_Succeeded"):
+                if not (r.verification.accurate and r.status in _CONVERGED):
                     raise _BranchLost(u, r)
                 cache[u] = r
             return cache[u]
@@ -423,6 +482,7 @@ class Stepper:
                 StepperState(at),
                 results,
                 events,
+                kind="unmodelled",
             )
         new = self._solve(pat, wm, cm, u, ref, guess)
         if not new.success:

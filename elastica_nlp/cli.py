@@ -1,0 +1,569 @@
+"""Command-line interface ``elastica-nlp`` (console script, :func:`main`).
+
+Subcommands::
+
+    elastica-nlp max-insertion [--direction push|pull] [--json] [--bench] [--out DIR]
+    elastica-nlp cycle         [--direction push|pull] [--dF 0.1] [--json] [--out DIR]
+    elastica-nlp sinusoid      [--amplitude 0.3] [--cycles 2] [--json] [--out DIR]
+    elastica-nlp paper         [--out results]
+
+with the common options ``--psi-deg`` (150), ``--eta`` (0.8), ``--mu-wall`` (0.5),
+``--mu-clamp`` (1.0), ``--nodes``, ``--substeps`` and ``--quiet``. All quantities are
+dimensionless (Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o);
+``--bench`` adds mm, N and mJ for the paper's Section 5 bench.
+
+Progress goes to stderr unless ``--quiet``; results to stdout. Exit status: 0 success,
+1 computation failed (or, for ``paper``, a result disagrees with the paper), 2 bad input.
+Errors print one line ``elastica-nlp: error: ...`` on stderr, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path as FsPath
+
+from . import __version__
+from .equilibrium import EquilibriumError
+from .inputs import CircularChannel, Discretisation, Friction, check_finite
+from .io import clean, write_json
+from .paper import (
+    UNITS,
+    event_letter,
+    format_table,
+    output_phases,
+    path_summary,
+    run_paper,
+    sinusoid_times,
+    write_paths_csv,
+)
+from .paths import Path, load_unload, max_insertion, sinusoid
+from .patterns import Contact, Control
+from .stepper import StepperError
+from .units import PAPER_BENCH
+
+__all__ = ["main", "build_parser"]
+
+PROG = "elastica-nlp"
+Progress = Callable[[str], None] | None
+
+# parameter names used in the package's ValueError messages -> the option that sets them
+_FLAGS = {
+    "psi_deg": "--psi-deg",
+    "eta": "--eta",
+    "mu_wall": "--mu-wall",
+    "mu_clamp": "--mu-clamp",
+    "nodes": "--nodes",
+    "substeps": "--substeps",
+    "dF": "--dF",
+    "F_limit": "--F-limit",
+    "amplitude": "--amplitude",
+    "cycles": "--cycles",
+    "steps_per_quarter": "--steps-per-quarter",
+    "save_every": "--save-every",
+    "threshold_tol": "--threshold-tol",
+}
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises instead of exiting, so that :func:`main` prints one line and returns."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# -- parser ----------------------------------------------------------------------------------
+def _add_numerics(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("numerics and output")
+    g.add_argument(
+        "--nodes",
+        type=int,
+        default=None,
+        help=f"shooting intervals per rod segment (default {Discretisation().nodes})",
+    )
+    g.add_argument(
+        "--substeps",
+        type=int,
+        default=None,
+        help=f"RK4 steps per shooting interval (default {Discretisation().substeps})",
+    )
+    g.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+
+
+def _add_physics(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("channel and friction (dimensionless)")
+    g.add_argument("--psi-deg", type=float, default=150.0, help="span angle psi [deg] (default 150)")
+    g.add_argument("--eta", type=float, default=0.8, help="radius ratio r_i/r_o [-] (default 0.8)")
+    g.add_argument("--mu-wall", type=float, default=0.5, help="wall friction mu_l [-] (default 0.5)")
+    g.add_argument("--mu-clamp", type=float, default=1.0, help="friction at clamp B, mu_B [-] (default 1.0)")
+    g.add_argument(
+        "--bench",
+        action="store_true",
+        help="also give mm, N and mJ for the paper's bench (r_o = 10 cm, r_i = 8 cm, EI = 7.86e-4 N m^2; "
+        "needs --eta 0.8)",
+    )
+    _add_numerics(p)
+
+
+def _add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--direction", choices=("push", "pull"), default="push", help="push: compression, pull: tension"
+    )
+    p.add_argument(
+        "--dF", type=float, default=0.1, help="force increment [EI/r_o^2] (default 0.1, as the paper)"
+    )
+    p.add_argument(
+        "--F-limit", type=float, default=200.0, help="give up if B still holds at |F_A| = this [EI/r_o^2]"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``elastica-nlp`` (subcommands max-insertion, cycle, sinusoid, paper)."""
+    parser = _Parser(
+        prog=PROG,
+        description="Planar elastica (guidewire) in a circular channel with friction, after Liu & Chen "
+        "(2012). Dimensionless: lengths / r_o, forces / (EI/r_o^2).",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "max-insertion",
+        help="Delta_l_max: largest insertion (push) or extraction (pull) before clamp B slips",
+        description="Raise |F_A| by dF until clamp B slips; report Delta_l_max (Figs 9-11).",
+    )
+    _add_force(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--out", type=FsPath, default=None, help="also write max_insertion_<direction>.json/.csv")
+    _add_physics(p)
+    p.set_defaults(func=_cmd_max_insertion)
+
+    p = sub.add_parser(
+        "cycle",
+        help="force-controlled load-unload cycle (Figs 5-6)",
+        description="Raise |F_A| by dF until B slips, then lower it to zero; locate every transition.",
+    )
+    _add_force(p)
+    p.add_argument("--json", action="store_true", help="print the JSON summary instead of text")
+    p.add_argument("--out", type=FsPath, default=None, help="write cycle_<direction>.csv/.json/.png here")
+    _add_physics(p)
+    p.set_defaults(func=_cmd_cycle)
+
+    p = sub.add_parser(
+        "sinusoid",
+        help="sinusoidal input Delta_l_A = a sin(2 pi t) (Fig. 7)",
+        description="Displacement-controlled sinusoidal input at A; the output end B lags behind.",
+    )
+    p.add_argument("--amplitude", type=float, default=0.3, help="input amplitude a [r_o] (default 0.3)")
+    p.add_argument("--cycles", type=float, default=2.0, help="number of periods (default 2)")
+    p.add_argument(
+        "--steps-per-quarter", type=int, default=12, help="samples per quarter period (default 12)"
+    )
+    p.add_argument("--save-every", type=int, default=5, help="rewrite the CSV every N samples (default 5)")
+    p.add_argument("--json", action="store_true", help="print the JSON summary instead of text")
+    p.add_argument("--out", type=FsPath, default=None, help="write sinusoid.csv/.json/.png here")
+    _add_physics(p)
+    p.set_defaults(func=_cmd_sinusoid)
+
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's key results and print 'quantity | paper | ours | difference'",
+        description="Figs 5-7, the four Delta_l_max, the threshold amplitude and two cases of Section 6, "
+        "with the paper's parameters; writes CSV, JSON and PNG files to --out.",
+    )
+    p.add_argument("--out", type=FsPath, default=FsPath("results"), help="output folder (default ./results)")
+    p.add_argument(
+        "--dF", type=float, default=0.1, help="force increment of Figs 5-6 [EI/r_o^2] (default 0.1)"
+    )
+    p.add_argument("--steps-per-quarter", type=int, default=12, help="Fig. 7 samples per quarter period")
+    p.add_argument(
+        "--threshold-tol",
+        type=float,
+        default=1e-3,
+        help="bisection bracket for the threshold amplitude [r_o]",
+    )
+    p.add_argument("--no-threshold", action="store_true", help="skip the threshold-amplitude bisection")
+    p.add_argument("--no-sinusoid", action="store_true", help="skip Fig. 7")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    _add_numerics(p)
+    p.set_defaults(func=_cmd_paper)
+    return parser
+
+
+# -- helpers ---------------------------------------------------------------------------------
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _disc(args) -> Discretisation | None:
+    kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
+    return Discretisation(**kw) if kw else None
+
+
+def _inputs(args) -> tuple[CircularChannel, Friction, Discretisation | None]:
+    channel = CircularChannel.from_degrees(args.psi_deg, args.eta)
+    friction = Friction(mu_wall=args.mu_wall, mu_clamp=args.mu_clamp)
+    disc = _disc(args)
+    if args.bench and not math.isclose(channel.eta, PAPER_BENCH.eta, rel_tol=1e-9):
+        raise ValueError(
+            f"eta must be {PAPER_BENCH.eta:.4g} for --bench (r_i/r_o = 8 cm / 10 cm), got {channel.eta!r}"
+        )
+    return channel, friction, disc
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    v = check_finite(name, value, unit)
+    if v <= 0:
+        raise ValueError(f"{name} must be > 0 [{unit}], got {v!r}")
+    return v
+
+
+def _count(name: str, value: int, lo: int = 1) -> int:
+    if value < lo:
+        raise ValueError(f"{name} must be an integer >= {lo} [count], got {value!r}")
+    return value
+
+
+def _with_flag(msg: str) -> str:
+    head = msg.split(" ", 1)[0]
+    flag = _FLAGS.get(head)
+    return f"{msg} (option {flag})" if flag else msg
+
+
+def _one_line(msg: object) -> str:
+    return " ".join(str(msg).split())
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(clean(obj), indent=2, allow_nan=False))
+
+
+def _fmt(x: float | None, digits: int = 6) -> str:
+    return "none" if x is None else f"{x:.{digits}f}"
+
+
+def _header(kind: str, channel: CircularChannel, friction: Friction) -> str:
+    return (
+        f"{kind}: psi = {channel.psi_deg:g} deg, eta = {channel.eta:g}, "
+        f"mu_wall = {friction.mu_wall:g}, mu_clamp = {friction.mu_clamp:g}"
+    )
+
+
+def _event_lines(path: Path) -> list[str]:
+    mu = path.friction.mu_wall
+    lines = []
+    for e in path.events:
+        v = e.result.values
+        letter = event_letter(e, mu) or "-"
+        lines.append(
+            f"  {letter:>2}  {e.kind:<14} F_A = {v['F_A']:+9.4f}  dl = {v['dl']:+.6f}  "
+            f"dl_A = {v['dl_A']:+.6f}  dl_B = {v['dl_B']:+.6f}   {e.before} -> {e.after}"
+        )
+    return lines
+
+
+def _bench(**dimensionless: float | None) -> dict:
+    """Physical values on the paper's bench for lengths (dl*, output*), forces (F*) and work."""
+    out: dict = {
+        "r_o_m": PAPER_BENCH.r_o,
+        "r_i_m": PAPER_BENCH.r_i,
+        "EI_N_m2": PAPER_BENCH.EI,
+        "force_scale_N": PAPER_BENCH.force_scale,
+    }
+    for k, v in dimensionless.items():
+        if v is None:
+            out[k] = None
+        elif k.startswith("F"):
+            out[f"{k}_N"] = PAPER_BENCH.force_to_newton(v)
+        elif k.startswith("energy"):
+            out[f"{k}_mJ"] = 1e3 * PAPER_BENCH.moment_to_newton_metre(v)
+        else:
+            out[f"{k}_mm"] = PAPER_BENCH.length_to_mm(v)
+    return out
+
+
+def _bench_text(b: dict) -> str:
+    parts = []
+    for k, v in b.items():
+        if k in ("r_o_m", "r_i_m", "EI_N_m2", "force_scale_N") or v is None:
+            continue
+        name, unit = k.rsplit("_", 1)
+        parts.append(f"{name} = {v:.4g} {unit}")
+    return "  bench (r_o = 10 cm, EI = 7.86e-4 N m^2): " + ", ".join(parts)
+
+
+def _partial(exc: StepperError, channel, friction, control, csv: FsPath | None, t_amp: float | None = None):
+    """Save what a failed run computed, and say so in the error message."""
+    if csv is None or not exc.results:
+        return
+    p = Path(channel, friction, control, list(exc.results), list(exc.events), kind="partial")
+    if t_amp is None:
+        p.to_csv(csv)
+    else:
+        write_paths_csv(csv, [p], [sinusoid_times(p, t_amp)])
+    exc.args = (f"{exc} (the {len(exc.results)} equilibria computed are in {csv})",)
+
+
+# -- commands --------------------------------------------------------------------------------
+def _cmd_max_insertion(args, progress: Progress) -> int:
+    channel, friction, disc = _inputs(args)
+    dF = _positive("dF", args.dF, "EI/r_o^2")
+    F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
+    t0 = time.perf_counter()
+    m = max_insertion(
+        channel,
+        friction,
+        direction=args.direction,
+        dF=dF,
+        F_limit=F_limit,
+        discretisation=disc,
+        progress=progress,
+    )
+    sup = "C" if args.direction == "push" else "T"
+    d = m.to_dict()
+    for ev, e in zip(d["events"], m.path.events, strict=True):
+        ev["letter"] = event_letter(e, friction.mu_wall)
+    d.update(quantity=f"Delta_l_max^({sup})", units=UNITS, seconds=time.perf_counter() - t0)
+    if args.bench:
+        d["bench"] = _bench(dl_max=m.dl_max, F_max=None if m.dl_max is None else m.F_max)
+    if args.out is not None:
+        stem = args.out / f"max_insertion_{args.direction}"
+        write_json(stem.with_suffix(".json"), d)
+        m.path.to_csv(stem.with_suffix(".csv"))
+        d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv"))]
+    if args.json:
+        _print_json(d)
+        return 0
+    print(_header(f"Delta_l_max^({sup}) ({args.direction})", channel, friction))
+    if m.dl_max is None:
+        cot = 1.0 / math.tan(channel.psi / 2)
+        print(
+            f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
+            f"(mu_clamp = {friction.mu_clamp:g} < cot(psi/2) = {cot:.4f})"
+        )
+    else:
+        print(f"  dl_max = {m.dl_max:.6f} r_o")
+        print(f"  F_max  = {m.F_max:+.6f} EI/r_o^2")
+        print(f"  contact at protrusion: {m.contact_at_protrusion}")
+    if args.bench:
+        print(_bench_text(d["bench"]))
+    print("  transitions (letter as in the paper's Figs 5-6):")
+    print("\n".join(_event_lines(m.path)))
+    for f in d.get("files", []):
+        print(f"  wrote {f}")
+    return 0
+
+
+def _cmd_cycle(args, progress: Progress) -> int:
+    channel, friction, disc = _inputs(args)
+    dF = _positive("dF", args.dF, "EI/r_o^2")
+    F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
+    stem = None if args.out is None else args.out / f"cycle_{args.direction}"
+    t0 = time.perf_counter()
+    try:
+        p = load_unload(
+            channel,
+            friction,
+            direction=args.direction,
+            dF=dF,
+            F_limit=F_limit,
+            discretisation=disc,
+            progress=progress,
+        )
+    except StepperError as exc:
+        _partial(exc, channel, friction, Control.FORCE, None if stem is None else stem.with_suffix(".csv"))
+        raise
+    seconds = time.perf_counter() - t0
+    F_max = p.meta["F_max"]
+    exists = abs(F_max) > 1e-6 and p.meta["dl_max"] is not None
+    dl_max = abs(p.meta["dl_max"]) if exists else None
+    at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
+    contact = at_max.pattern.contact.value if (exists and at_max is not None) else Contact.NONE.value
+    s = path_summary(p)
+    for k in ("output_top", "output_valley", "lost_motion"):  # the output end never moves in force control
+        s.pop(k, None)
+    s.update(
+        dl_max=dl_max,
+        F_max=F_max,
+        contact_at_protrusion=contact,
+        energy_dissipated=p.input_work,
+        dF=dF,
+        seconds=seconds,
+    )
+    if args.bench:
+        s["bench"] = _bench(dl_max=dl_max, F_max=F_max, energy_dissipated=p.input_work)
+    if stem is not None:
+        from .plotting import plot_cycle
+
+        p.to_csv(stem.with_suffix(".csv"))
+        plot_cycle(p, stem.with_suffix(".png"))
+        s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")]
+        write_json(stem.with_suffix(".json"), s)
+    if args.json:
+        _print_json(s)
+        return 0
+    sup = "C" if args.direction == "push" else "T"
+    print(_header(f"load-unload cycle ({args.direction}, dF = {dF:g})", channel, friction))
+    print(f"  dl_max = Delta_l_max^({sup}) = {_fmt(dl_max)} r_o   at F_max = {F_max:+.6f} EI/r_o^2")
+    print(f"  contact at protrusion: {contact}")
+    print(f"  energy dissipated (work of F_A over the cycle) = {p.input_work:.6g} EI/r_o")
+    if args.bench:
+        print(_bench_text(s["bench"]))
+    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s):")
+    print("\n".join(_event_lines(p)))
+    for f in s.get("files", []):
+        print(f"  wrote {f}")
+    return 0
+
+
+def _cmd_sinusoid(args, progress: Progress) -> int:
+    channel, friction, disc = _inputs(args)
+    amplitude = _positive("amplitude", args.amplitude, "r_o")
+    _positive("cycles", args.cycles, "cycles")
+    _count("steps_per_quarter", args.steps_per_quarter)
+    every = _count("save_every", args.save_every)
+    out = args.out
+    csv = None if out is None else out / "sinusoid.csv"
+    calls = [0]
+
+    def save(p: Path) -> None:
+        calls[0] += 1
+        if csv is not None and calls[0] % every == 0:
+            write_paths_csv(csv, [p], [sinusoid_times(p, amplitude)])
+
+    t0 = time.perf_counter()
+    try:
+        p = sinusoid(
+            channel,
+            friction,
+            amplitude=amplitude,
+            cycles=args.cycles,
+            steps_per_quarter=args.steps_per_quarter,
+            discretisation=disc,
+            progress=progress,
+            on_step=save,
+        )
+    except StepperError as exc:
+        _partial(exc, channel, friction, Control.DISPLACEMENT, csv, amplitude)
+        raise
+    seconds = time.perf_counter() - t0
+    t = sinusoid_times(p, amplitude)
+    phases = output_phases(p, t)
+    s = path_summary(p)
+    s.pop("stuck_fraction", None)  # counts equilibria by clamp mode; the time share below is the physics
+    duration = float(t[-1]) if len(t) else 0.0
+    stuck = sum(ph["end"] - ph["start"] for ph in phases if ph["phase"] == "ST")
+    index = {id(r): i for i, r in enumerate(p.results)}
+    for ev, e in zip(s["events"], p.events, strict=True):
+        ev["t"] = float(t[index[id(e.result)]])
+    s.update(
+        phases=phases,
+        stuck_time_fraction=stuck / duration if duration > 0 else None,
+        steps_per_quarter=args.steps_per_quarter,
+        seconds=seconds,
+    )
+    if args.bench:
+        s["bench"] = _bench(output_top=s["output_top"], output_valley=s["output_valley"], amplitude=amplitude)
+    if out is not None:
+        from .plotting import plot_sinusoid
+
+        write_paths_csv(out / "sinusoid.csv", [p], [t])
+        plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
+        s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")]
+        write_json(out / "sinusoid.json", s)
+    if args.json:
+        _print_json(s)
+        return 0
+    print(_header(f"sinusoid (amplitude {amplitude:g} r_o, {args.cycles:g} cycles)", channel, friction))
+    print(f"  output amplitude: top {s['output_top']:.6f} r_o, valley {s['output_valley']:.6f} r_o")
+    for lm in s["lost_motion"]:
+        if lm["travel"] is None:
+            print(f"  reversal at dl_A = {lm['reversal_input']:+.4f}: the output does not move again")
+        else:
+            print(
+                f"  reversal at dl_A = {lm['reversal_input']:+.4f}: lost motion {lm['travel']:.6f} r_o "
+                f"(output moves again at dl_A = {lm['output_moves_at']:+.6f})"
+            )
+    print("  output end phases (ST: B stuck, RB: rigid body):")
+    for ph in phases:
+        print(f"    {ph['phase']}  t = {ph['start']:.4f} .. {ph['end']:.4f}")
+    if args.bench:
+        print(_bench_text(s["bench"]))
+    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s)")
+    for f in s.get("files", []):
+        print(f"  wrote {f}")
+    return 0
+
+
+def _cmd_paper(args, progress: Progress) -> int:
+    dF = _positive("dF", args.dF, "EI/r_o^2")
+    tol = _positive("threshold_tol", args.threshold_tol, "r_o")
+    _count("steps_per_quarter", args.steps_per_quarter)
+    run = run_paper(
+        args.out,
+        dF=dF,
+        sinusoid_steps_per_quarter=args.steps_per_quarter,
+        with_sinusoid=not args.no_sinusoid,
+        with_threshold=not args.no_threshold,
+        threshold_tol=tol,
+        discretisation=_disc(args),
+        progress=progress,
+    )
+    if args.json:
+        _print_json({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok, "timings_s": run.timings})
+    else:
+        print(
+            "Liu & Chen (2012): paper vs ours "
+            "(psi = 150 deg, eta = 0.8, mu_B = 1 unless stated; lengths / r_o)"
+        )
+        print()
+        print(format_table(run.rows))
+        print()
+        times = ", ".join(f"{k} {v:.1f} s" for k, v in run.timings.items() if k != "total")
+        print(f"run time {run.timings['total']:.1f} s ({times})")
+        print(f"wrote {len(run.files)} files to {args.out}")
+    if not run.ok:
+        failed = "; ".join(r.quantity for r in run.rows if r.ok is False)
+        print(f"{PROG}: error: differs from the paper: {failed}", file=sys.stderr)
+        return 1
+    return 0
+
+
+# -- entry point -------------------------------------------------------------------------------
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``elastica-nlp`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help, --version
+        return exc.code if isinstance(exc.code, int) else 0
+    progress = None if args.quiet else _progress
+    try:
+        return args.func(args, progress)
+    except ValueError as exc:
+        print(f"{PROG}: error: {_one_line(_with_flag(str(exc)))}", file=sys.stderr)
+        return 2
+    except (StepperError, EquilibriumError) as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"{PROG}: error: cannot write results: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Each script in scripts/ runs small and writes its figures with CSV and JSON beside them.
+
+The scripts are loaded from their files (they are programs, not a package) and their
+``main(argv)`` is called in-process with settings that make them fast; the values they check
+against the paper do not depend on those settings (transitions are located exactly).
+"""
+
+from __future__ import annotations
+
+import json
+import runpy
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def script_main(name: str):
+    """``main`` of scripts/<name>.py, loaded without running it as __main__."""
+    return runpy.run_path(str(SCRIPTS / f"{name}.py"), run_name=f"script_{name}")["main"]
+
+
+def assert_written(folder: Path, *names: str) -> None:
+    for n in names:
+        f = folder / n
+        assert f.is_file() and f.stat().st_size > 0, f"{f} missing or empty"
+        if n.endswith(".png"):
+            assert f.read_bytes()[:8] == PNG_MAGIC
+        if n.endswith(".json"):
+            json.loads(f.read_text())
+
+
+def test_fig5_fig6(tmp_path, capsys) -> None:
+    rc = script_main("fig5_fig6_load_unload")(
+        ["--out", str(tmp_path), "--dF", "1.0", "--mu-wall", "0.5", "-q"]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(
+        tmp_path, *(f"{s}.{e}" for s in ("fig5_push", "fig6_pull") for e in ("png", "csv", "json"))
+    )
+    assert_written(tmp_path, "fig5_fig6_table.txt", "fig5_fig6_table.csv", "fig5_fig6_table.json")
+    seq = json.loads((tmp_path / "fig5_fig6_table.json").read_text())["sequences"]
+    assert (seq["cycle_push_mu0.5"]["loading"], seq["cycle_push_mu0.5"]["unloading"]) == (
+        "a-b-c-d",
+        "d-e-f-a",
+    )
+    assert (seq["cycle_pull_mu0.5"]["loading"], seq["cycle_pull_mu0.5"]["unloading"]) == ("i-j-k", "k-l-m-i")
+    assert "paper" in out and "ours" in out
+
+
+@pytest.mark.slow
+def test_fig7(tmp_path, capsys) -> None:
+    argv = [
+        "--out",
+        str(tmp_path),
+        "--cycles",
+        "0.5",
+        "--steps-per-quarter",
+        "3",
+        "--bracket",
+        "0.16",
+        "0.18",
+    ]
+    rc = script_main("fig7_sinusoid")([*argv, "--threshold-tol", "0.05", "-q"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(tmp_path, "fig7_sinusoid.png", "fig7_sinusoid.csv", "fig7_sinusoid.json")
+    assert_written(tmp_path, "fig7_threshold.json", "fig7_threshold.csv", "fig7_table.json", "fig7_table.txt")
+    th = json.loads((tmp_path / "fig7_threshold.json").read_text())
+    assert 0.16 <= th["threshold"] <= 0.18
+    assert "amplitude below which the output never moves" in out
+
+
+@pytest.mark.slow
+def test_paper_table(tmp_path, capsys) -> None:
+    rc = script_main("paper_table")(
+        ["--out", str(tmp_path), "--dF", "1.0", "--no-sinusoid", "--no-threshold", "-q"]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(
+        tmp_path, "paper_table.txt", "paper_table.csv", "paper_table.json", "fig5_push.png", "fig6_pull.png"
+    )
+    assert_written(tmp_path, "max_insertion_psi165_muB0.3.json", "max_insertion_psi120_muB0.3.json")
+    table = json.loads((tmp_path / "paper_table.json").read_text())
+    assert table["all_ok"] is True
+    assert "| paper" in out and "| difference" in out
+
+
+def test_benchmark(tmp_path, capsys) -> None:
+    rc = script_main("benchmark")(["--out", str(tmp_path), "--max-states", "2", "--no-cold", "-q"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(tmp_path, "benchmark.json", "benchmark.csv")
+    s = json.loads((tmp_path / "benchmark.json").read_text())["summary"]
+    assert s["states"] == 2
+    assert s["nlp_warm_s"]["median"] > 0 and s["shooting_s"]["median"] > 0
+    assert "ratio of medians" in out
