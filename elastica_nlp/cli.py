@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path as FsPath
 
 from . import __version__
+from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import CircularChannel, Discretisation, Friction, check_finite
 from .io import clean, write_json
@@ -105,6 +106,14 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mu-wall", type=float, default=0.5, help="wall friction mu_l [-] (default 0.5)")
     g.add_argument("--mu-clamp", type=float, default=1.0, help="friction at clamp B, mu_B [-] (default 1.0)")
     g.add_argument(
+        "--config",
+        type=FsPath,
+        default=None,
+        metavar="FILE.json",
+        help="JSON file with any of these options by name (psi_deg, eta, mu_wall, mu_clamp, ...); "
+        "options given on the command line win",
+    )
+    g.add_argument(
         "--bench",
         action="store_true",
         help="also give mm, N and mJ for the paper's bench (r_o = 10 cm, r_i = 8 cm, EI = 7.86e-4 N m^2; "
@@ -121,7 +130,7 @@ def _add_force(p: argparse.ArgumentParser) -> None:
         "--dF", type=float, default=0.1, help="force increment [EI/r_o^2] (default 0.1, as the paper)"
     )
     p.add_argument(
-        "--F-limit", type=float, default=200.0, help="give up if B still holds at |F_A| = this [EI/r_o^2]"
+        "--F-limit", type=float, default=50.0, help="give up if B still holds at |F_A| = this [EI/r_o^2]"
     )
 
 
@@ -537,6 +546,18 @@ def _cmd_paper(args, progress: Progress) -> int:
     return 0
 
 
+def _apply_config(args: argparse.Namespace, argv: list[str]) -> None:
+    """Set options from ``--config``, except those given explicitly on the command line."""
+    cfg = load_config(args.config)
+    given = {tok.split("=", 1)[0] for tok in argv if tok.startswith("--")}
+    for key, value in cfg.items():
+        flag = _FLAGS.get(key, "--" + key.replace("_", "-"))
+        if not hasattr(args, key):
+            raise ValueError(f"config file {str(args.config)!r}: {key} does not apply to '{args.command}'")
+        if flag not in given:
+            setattr(args, key, value)
+
+
 # -- entry point -------------------------------------------------------------------------------
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``elastica-nlp`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
@@ -550,6 +571,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     progress = None if args.quiet else _progress
     try:
+        if getattr(args, "config", None) is not None:
+            _apply_config(args, list(sys.argv[1:] if argv is None else argv))
         return args.func(args, progress)
     except ValueError as exc:
         print(f"{PROG}: error: {_one_line(_with_flag(str(exc)))}", file=sys.stderr)

@@ -378,25 +378,57 @@ class Stepper:
             return cache[u]
 
         thresh = 1e-12
-        for name, val in e1.items():
-            if val >= -thresh:
-                continue
-            v0 = e0.get(name, math.nan)
-            lo = u0
-            if not math.isfinite(v0) or v0 <= thresh:
-                # the branch starts on this event's boundary (e.g. just after a transition, where a
-                # contact force or cone slack is zero): look just past the start before deciding
-                lo = u0 + self.probe * math.copysign(1.0, u1 - u0)
-                if abs(lo - u0) >= abs(u1 - u0) or self._events(at(lo))[name] <= thresh:
-                    cands.append((u0, name, cur.result))
+
+        def crossings(
+            u_end: float, e_end: dict[str, float], names=None
+        ) -> list[tuple[float, str, StepResult]]:
+            """Zero crossings in (u0, u_end] of the event functions negative at u_end."""
+            found = []
+            for name, val in e_end.items():
+                if val >= -thresh or (names is not None and name not in names):
                     continue
-            # a branch lost inside the bracket propagates (_BranchLost): the step is then retried
-            # shorter, never taken as the event location
-            us = brentq(
-                lambda u, name=name: self._events(at(u))[name], lo, u1, xtol=self.event_xtol, rtol=1e-15
-            )
-            cands.append((us, name, at(us)))
+                v0 = e0.get(name, math.nan)
+                lo = u0
+                if not math.isfinite(v0) or v0 <= thresh:
+                    # the branch starts on this event's boundary (e.g. just after a transition, where
+                    # a contact force or cone slack is zero): look just past the start before deciding
+                    lo = u0 + self.probe * math.copysign(1.0, u_end - u0)
+                    if abs(lo - u0) >= abs(u_end - u0) or self._events(at(lo))[name] <= thresh:
+                        found.append((u0, name, cur.result))
+                        continue
+                # a branch lost inside the bracket propagates (_BranchLost): the step is then
+                # retried shorter, never taken as the event location
+                us = brentq(
+                    lambda u, name=name: self._events(at(u))[name],
+                    lo,
+                    u_end,
+                    xtol=self.event_xtol,
+                    rtol=1e-15,
+                )
+                found.append((us, name, at(us)))
+            return found
+
         d = math.copysign(1.0, u1 - u0)
+        # an event function may dip below zero and come back within a long step: look at the
+        # midpoint too, and search the first half if something is negative there
+        u_end, e_end = u1, e1
+        if abs(u1 - u0) > 8 * self.probe:
+            um = u0 + 0.5 * (u1 - u0)
+            em = self._events(at(um))
+            if any(val < -thresh for val in em.values()):
+                u_end, e_end = um, em
+        cands = crossings(u_end, e_end)
+        # the earliest crossing must leave every other event function admissible where it is;
+        # one that is negative there crossed earlier still
+        for _ in range(6):
+            if not cands:
+                break
+            us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
+            late = {k for k, val in self._events(r).items() if val < -thresh and k != name}
+            late -= {c[1] for c in cands if d * (c[0] - u0) <= d * (us - u0)}
+            if not late or us == u0:
+                break
+            cands += crossings(us, self._events(r), late)
         for name, (key, sgn) in self._rates(cur.result).items():
             base = cur.result.values[key]
             h = self.probe * d
