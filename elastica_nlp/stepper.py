@@ -151,6 +151,8 @@ class Stepper:
         self.max_halvings = max_halvings
         self.max_events = max_events_per_step
         self.max_refinements = 2
+        #: the grid is refined at most to four times the requested nodes
+        self.max_nodes = 4 * self.disc.nodes
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
@@ -195,6 +197,7 @@ class Stepper:
             r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
+            and self.disc.nodes < self.max_nodes
             and all(p.startswith("residual") for p in r.verification.problems)
             # a grid effect is a residual near the tolerance, not a wrong solution
             and r.verification.max_residual < 1e3 * self.opts.verify_tol
