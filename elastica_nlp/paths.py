@@ -167,20 +167,25 @@ def _load(
     while True:
         k += 1
         F = min(k * dF, F_limit) if growth == 0.0 else min(F + max(dF, growth * F), F_limit)
-        target = sgn * F
-        try:
-            out = st.step(state, target)
-        except StepperError as exc:
-            exc.results = results + exc.results
-            exc.events = events + exc.events
-            raise
-        results += out.results
-        events += out.events
-        state = out.state
-        if progress:
-            progress(f"F_A = {state.input:+.4f}  dl = {state.result['dl']:+.6f}  {state.result.label}")
-        if out.stopped or F >= F_limit:
-            return state, results, events, out.stopped
+        state, stopped = _force_step(st, state, sgn * F, results, events, progress)
+        if stopped or F >= F_limit:
+            return state, results, events, stopped
+
+
+def _force_step(st, state, target, results, events, progress) -> tuple[StepperState, bool]:
+    """One force-control step appended to ``results``/``events``; a failure carries the whole path."""
+    try:
+        out = st.step(state, target)
+    except StepperError as exc:
+        exc.results = results + exc.results
+        exc.events = events + exc.events
+        raise
+    results += out.results
+    events += out.events
+    if progress:
+        r = out.state.result
+        progress(f"F_A = {out.state.input:+.4f}  dl = {r['dl']:+.6f}  {r.label}")
+    return out.state, out.stopped
 
 
 def load_unload(
@@ -209,17 +214,7 @@ def load_unload(
     # unload on the paper's grid: first down to the next multiple of dF, then by dF to zero
     grid = [sgn * k * dF for k in range(n, 0, -1) if k * dF < abs(F_max) - 1e-12] + [0.0]
     for target in grid:
-        try:
-            out = st.step(state, target)
-        except StepperError as exc:
-            exc.results = results + exc.results
-            exc.events = events + exc.events
-            raise
-        results += out.results
-        events += out.events
-        state = out.state
-        if progress:
-            progress(f"F_A = {state.input:+.4f}  dl = {state.result['dl']:+.6f}  {state.result.label}")
+        state, _ = _force_step(st, state, target, results, events, progress)
     meta = {"F_max": F_max, "dl_max": _dl_at(events), "B_slipped": stopped, "direction": direction}
     return Path(channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta)
 
