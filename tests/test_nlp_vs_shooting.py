@@ -17,7 +17,7 @@ contact at F_A = -10, 7e-6 in F_A at F_A = -14). Hence three levels:
 
 * a parametrised state re-solved by the NLP at :data:`FINE` = Discretisation(64, 4), RK4
   error ~160x below the default grid, must agree to 1e-6 *absolute* in every unknown;
-* the state at the grid it was computed with must agree to 1e-5 * max(1, |x|)
+* the state at the grid it was computed with must agree to 1e-6 * max(1, |x|)
   (:data:`TOL_OWN_GRID`: catches a wrong branch, mode or reference, not the RK4 error);
 * points of the Fig. 5 and sinusoid paths (issue 3) must agree to 1e-6 * max(1, |x|) at the
   grid they were computed with.
@@ -45,7 +45,7 @@ from elastica_nlp.shooting import VALUE_KEYS
 FINE = Discretisation(nodes=64, substeps=4)
 TOL = 1e-6
 #: Agreement of a state at the discretisation it was computed with (scaled, see above).
-TOL_OWN_GRID = 1e-5
+TOL_OWN_GRID = 1e-6
 #: Smallest R_C at which the point-contact friction ratio mu = T_C / R_C is compared.
 MU_R_MIN = 1e-2
 #: Relative and absolute perturbation of the shooting start.
@@ -371,7 +371,7 @@ def test_cases_cover_every_pattern_wall_and_control() -> None:
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_nlp_state_matches_shooting(case: Case, nlp_state, shoot_like) -> None:
     """Shooting, started away from the NLP state, converges to it: to 1e-6 absolute against
-    the NLP re-solved at :data:`FINE`, and to 1e-5 (relative above 1) against the state at
+    the NLP re-solved at :data:`FINE`, and to 1e-6 (relative above 1) against the state at
     the grid it was computed with."""
     r = nlp_state(case)
     assert r.success, r.message
