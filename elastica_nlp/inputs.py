@@ -190,7 +190,7 @@ class SolverOptions:
     """
 
     tol: float = 1e-12
-    max_iter: int = 300
+    max_iter: int = 100
     verify_tol: float = 1e-6
     complementarity_relax: float = 1e-11
     print_level: int = 0

@@ -151,6 +151,9 @@ class Stepper:
         self.max_halvings = max_halvings
         self.max_events = max_events_per_step
         self.max_refinements = 2
+        #: bound on the NLP solves one call of :meth:`step` may spend (retries, event location)
+        self.max_solves_per_step = 400
+        self._solves = 0
         #: the grid is refined at most to four times the requested nodes
         self.max_nodes = 4 * self.disc.nodes
         self.probe = 1e-6
@@ -188,6 +191,9 @@ class Stepper:
                 raise_on_failure=False,
             )
 
+        self._solves += 1
+        if self._solves > self.max_solves_per_step:
+            raise _BudgetExhausted()
         r = run(self.disc, guess)
         # Converged but the independent re-integration disagrees beyond verify_tol: the grid is
         # too coarse for this shape (large forces make boundary layers). Refine, and keep the
@@ -269,6 +275,20 @@ class Stepper:
     def step(self, state: StepperState, target: float) -> StepOutcome:
         """Advance from ``state`` to input ``target``, locating every transition on the way."""
         target = check_finite("input target", target)
+        self._solves = 0
+        try:
+            return self._step(state, target)
+        except _BudgetExhausted:
+            raise StepperError(
+                f"gave up between inputs {state.input:.10g} and {target:.10g} after "
+                f"{self.max_solves_per_step} solves (retries and transition location); last state kept",
+                state,
+                [],
+                [],
+                kind="no_convergence",
+            ) from None
+
+    def _step(self, state: StepperState, target: float) -> StepOutcome:
         cur = state
         events: list[Event] = []
         results: list[StepResult] = []
@@ -584,6 +604,10 @@ class Stepper:
                 return r
             st = StepperState(nr)
         return st.result
+
+
+class _BudgetExhausted(Exception):
+    pass
 
 
 class _BranchLost(Exception):
