@@ -543,20 +543,26 @@ def _assemble(
         spans = [(0.0, v["s_C"]), (v["s_D"], v["s_B"])]
     for k, (a, b) in enumerate(spans):
         nodes[f"X{k + 1}"] = (np.linspace(a, b, disc.nodes + 1), blocks[f"X{k + 1}"])
-    ver, shape = verify(
-        channel,
-        friction,
-        pattern,
-        v,
-        wall_mode=wall_mode,
-        clamp_mode=clamp_mode,
-        slip_ref=reference.slip,
-        dl_B_ref=reference.dl_B,
-        nodes=nodes,
-        tol=opts.verify_tol,
-    )
-    if not ok:
-        ver.problems.insert(0, f"Ipopt did not converge: {status}")
+    if ok:
+        ver, shape = verify(
+            channel,
+            friction,
+            pattern,
+            v,
+            wall_mode=wall_mode,
+            clamp_mode=clamp_mode,
+            slip_ref=reference.slip,
+            dl_B_ref=reference.dl_B,
+            nodes=nodes,
+            tol=opts.verify_tol,
+        )
+    else:
+        # an unconverged iterate is no equilibrium: do not spend a (possibly very long)
+        # re-integration of arbitrary values on it; the nodes serve as its shape
+        ver = Verification(tol=opts.verify_tol, problems=[f"Ipopt did not converge: {status}"])
+        s_all = np.concatenate([sn for sn, _ in nodes.values()])
+        X_all = np.concatenate([X for _, X in nodes.values()], axis=1)
+        shape = Shape(s_all, *X_all)
     success = ok and ver.ok
     msg = "verified equilibrium" if success else "; ".join(ver.problems + ver.violations)
     return StepResult(

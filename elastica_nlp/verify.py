@@ -240,13 +240,38 @@ def verify(
     r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
     if nodes:
         # segment k of the NLP is the k-th integrated (free) piece of the re-integration
-        dense = [sol for (_a, _b, sol, _n) in ch.sols if sol is not None]
+        dense = [(sol, n) for (_a, _b, sol, n) in ch.sols if sol is not None]
         err = 0.0
         for k, (s_nodes, X) in enumerate(nodes.values()):
             if k < len(dense):
-                Z = np.stack([dense[k](sv) for sv in s_nodes], axis=1)
+                Z = np.stack([dense[k][0](sv) for sv in s_nodes], axis=1)
                 err = max(err, float(np.max(np.abs(Z - X))))
-        r["ode_nodes"] = err
+        if err <= tol:
+            r["ode_nodes"] = err
+        else:
+            # Under large tension the one-pass re-integration from A amplifies round-off like
+            # exp(sqrt(|F|) s) (the reason for multiple shooting). Judge the ODE instead by the
+            # defect of every shooting interval, integrated independently from its own node, and
+            # the boundary and contact conditions on the node trajectory so verified.
+            segs = list(nodes.values())
+            r["ode_defect"] = max(
+                _interval_defect(s_nodes, X, dense[k][1])
+                for k, (s_nodes, X) in enumerate(segs)
+                if k < len(dense)
+            )
+            zB = segs[-1][1][:, -1]
+            r["bc_B_theta"] = abs(zB[0] + psi / 2)
+            r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
+            r["bc_B_y"] = abs(zB[2])
+            if pattern.contact is not Contact.NONE:
+                rho = channel.radius(pattern.wall)
+                zC = segs[0][1][:, -1]
+                r["contact_C"] = math.hypot(
+                    zC[1] - (ox - rho * math.sin(zC[0])), zC[2] - (oy + rho * math.cos(zC[0]))
+                )
+                r["theta_C"] = abs(zC[0] - v["theta_C"])
+                if pattern.contact is Contact.LINE:
+                    r["curvature_C"] = abs(zC[3] + 1 / rho)
 
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
     P_B = -float(ch.n_last @ _t(-psi / 2))
@@ -327,6 +352,26 @@ def verify(
         if not math.isfinite(val) or val > tol:
             ver.problems.append(f"residual {name} = {val:.3g} exceeds {tol:g}")
     return ver, sh
+
+
+def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float:
+    """Largest defect of the shooting intervals of one segment, all integrated at once.
+
+    Every interval has the same length h, so in the normalised variable tau = (s - s_i)/h in [0, 1]
+    the intervals form one stacked ODE for DOP853.
+    """
+    h = float(s_nodes[1] - s_nodes[0])
+    m = X.shape[1] - 1
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        th, m_ = y[:m], y[3 * m :]
+        return h * np.concatenate([m_, np.cos(th), np.sin(th), n[0] * np.sin(th) - n[1] * np.cos(th)])
+
+    y0 = X[:, :-1].reshape(-1)
+    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=_RTOL, atol=_ATOL)
+    if sol.status < 0:
+        return math.inf
+    return float(np.max(np.abs(sol.y[:, -1].reshape(4, m) - X[:, 1:])))
 
 
 def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
