@@ -23,6 +23,8 @@ from .paths import ROW_COLUMNS, Path, load_unload, max_insertion, sinusoid
 from .stepper import Event
 
 __all__ = [
+    "add_script_options",
+    "script_numerics",
     "PSI_DEG",
     "ETA",
     "MU_CLAMP",
@@ -710,3 +712,26 @@ def run_paper(
     )
     run.files += [str(out / f"paper_table.{ext}") for ext in ("txt", "csv", "json")]
     return run
+
+
+def add_script_options(ap) -> None:
+    """The options every paper script shares: ``--nodes`` and ``--quiet``."""
+    ap.add_argument(
+        "--nodes",
+        type=int,
+        default=None,
+        help=f"shooting intervals per segment (default {Discretisation().nodes})",
+    )
+    ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+
+
+def _stderr(msg: str) -> None:
+    import sys
+
+    print(msg, file=sys.stderr, flush=True)
+
+
+def script_numerics(args) -> tuple[Discretisation | None, Callable[[str], None] | None]:
+    """(discretisation, progress callback) from the options of :func:`add_script_options`."""
+    disc = None if args.nodes is None else Discretisation(nodes=args.nodes)
+    return disc, (None if args.quiet else _stderr)

@@ -17,9 +17,15 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from elastica_nlp import Discretisation
 from elastica_nlp.io import atomic_write_text, write_csv, write_json
-from elastica_nlp.paper import UNITS, event_sequence, format_table, run_cycles
+from elastica_nlp.paper import (
+    UNITS,
+    add_script_options,
+    event_sequence,
+    format_table,
+    run_cycles,
+    script_numerics,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -34,17 +40,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="Fig. 5 push, Fig. 6 pull",
     )
     ap.add_argument("--mu-wall", nargs="+", type=float, default=[0.0, 0.5], help="wall friction values mu_l")
-    ap.add_argument(
-        "--nodes",
-        type=int,
-        default=None,
-        help=f"shooting intervals per segment (default {Discretisation().nodes})",
-    )
-    ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    add_script_options(ap)
     args = ap.parse_args(argv)
-
-    def progress(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
+    disc, progress = script_numerics(args)
 
     t0 = time.perf_counter()
     run = run_cycles(
@@ -52,8 +50,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         directions=args.direction,
         mu_walls=args.mu_wall,
         dF=args.dF,
-        discretisation=None if args.nodes is None else Discretisation(nodes=args.nodes),
-        progress=None if args.quiet else progress,
+        discretisation=disc,
+        progress=progress,
     )
     events = {}
     for name, p in run.paths.items():

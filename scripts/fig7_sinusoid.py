@@ -18,9 +18,20 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from elastica_nlp import CircularChannel, Discretisation, Friction, max_insertion
+from elastica_nlp import CircularChannel, Friction, max_insertion
 from elastica_nlp.io import atomic_write_text, write_csv, write_json
-from elastica_nlp.paper import ETA, MU_CLAMP, PAPER, PSI_DEG, UNITS, Row, format_table, run_sinusoid
+from elastica_nlp.paper import (
+    ETA,
+    MU_CLAMP,
+    PAPER,
+    PSI_DEG,
+    UNITS,
+    Row,
+    add_script_options,
+    format_table,
+    run_sinusoid,
+    script_numerics,
+)
 from elastica_nlp.paper import threshold_amplitude as find_threshold
 
 
@@ -37,20 +48,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--threshold-steps-per-quarter", type=int, default=4, help="samples per quarter in the bisection runs"
     )
-    ap.add_argument(
-        "--nodes",
-        type=int,
-        default=None,
-        help=f"shooting intervals per segment (default {Discretisation().nodes})",
-    )
-    ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    add_script_options(ap)
     args = ap.parse_args(argv)
+    disc, prog = script_numerics(args)
 
-    def progress(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
-
-    prog = None if args.quiet else progress
-    disc = None if args.nodes is None else Discretisation(nodes=args.nodes)
     t0 = time.perf_counter()
     run = run_sinusoid(
         args.out,

@@ -15,8 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from elastica_nlp import Discretisation
-from elastica_nlp.paper import format_table, run_paper
+from elastica_nlp.paper import add_script_options, format_table, run_paper, script_numerics
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -27,17 +26,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--threshold-tol", type=float, default=1e-3, help="threshold bisection bracket [r_o]")
     ap.add_argument("--no-threshold", action="store_true", help="skip the threshold bisection")
     ap.add_argument("--no-sinusoid", action="store_true", help="skip Fig. 7")
-    ap.add_argument(
-        "--nodes",
-        type=int,
-        default=None,
-        help=f"shooting intervals per segment (default {Discretisation().nodes})",
-    )
-    ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    add_script_options(ap)
     args = ap.parse_args(argv)
-
-    def progress(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
+    disc, progress = script_numerics(args)
 
     run = run_paper(
         args.out,
@@ -46,8 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         with_sinusoid=not args.no_sinusoid,
         with_threshold=not args.no_threshold,
         threshold_tol=args.threshold_tol,
-        discretisation=None if args.nodes is None else Discretisation(nodes=args.nodes),
-        progress=None if args.quiet else progress,
+        discretisation=disc,
+        progress=progress,
     )
     print(
         "Liu & Chen (2012): paper vs ours (psi = 150 deg, eta = 0.8, mu_B = 1 unless stated; lengths / r_o)"
