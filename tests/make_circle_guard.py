@@ -1,0 +1,111 @@
+"""Write tests/data/circle_guard.json: the circular channel's NLP graphs and small runs, bit for bit.
+
+The channel refactor (issue 8) re-expresses the paper's circle through a general channel API; the
+circle must stay bit-identical. This script records, with the code *before* that refactor
+(commit c6211e7), (a) the constraint vector, its Jacobian and the output vector of every pattern's
+NLP evaluated at fixed pseudo-random points, and (b) the numeric rows and events of three short
+paths. ``tests/test_circle_guard.py`` compares the current code with it by exact float equality.
+It is a refactoring guard, not a physics reference: the physics is checked against the shooting
+baseline, closed forms and the paper elsewhere.
+
+    python tests/make_circle_guard.py   # only to re-record after a *named* fix changes the circle
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+GUARD = Path(__file__).with_name("data") / "circle_guard.json"
+#: (contact, wall) of every pattern and the grids whose graphs are recorded
+PATTERNS = [("none", None), ("point", "outer"), ("point", "inner"), ("line", "outer"), ("line", "inner")]
+GRIDS = [(8, 2), (32, 4)]
+#: channel (psi = 150 deg, eta = 0.8), friction, references, relaxation, sign of Q_B
+P_VALUES = [math.radians(150.0), 0.8, 0.5, 1.0, 0.0123, 0.0045, 1e-11, 1.0]
+#: columns of the path rows compared
+NUMERIC = [
+    "input", "F_A", "dl", "dl_A", "dl_B", "R_C", "T_C", "R_D", "T_D", "theta_C", "theta_D", "s_C", "s_D",
+    "s_B", "M_A", "Q_A", "P_B", "Q_B", "max_residual",
+]  # fmt: skip
+TEXT = ["event", "pattern", "wall", "wall_mode", "clamp_mode"]
+
+
+def graph_values(contact: str, wall: str | None, nodes: int, substeps: int) -> dict:
+    """g, dg/dx (nonzeros) and the outputs of one NLP at a reproducible point near the arc."""
+    from elastica_nlp.inputs import Discretisation
+    from elastica_nlp.nlp import get_problem
+    from elastica_nlp.patterns import Pattern
+
+    pattern = Pattern.free() if contact == "none" else Pattern(contact, wall)
+    prob = get_problem(pattern, Discretisation(nodes=nodes, substeps=substeps))
+    rng = np.random.default_rng(1234 + 17 * nodes + len(contact) + (0 if wall is None else len(wall)))
+    x = 0.5 + 0.3 * rng.standard_normal(prob.nx)
+    p = np.array(P_VALUES)
+    nlp = prob.nlp
+    f = ca.Function("guard", [nlp["x"], nlp["p"]], [nlp["g"], ca.jacobian(nlp["g"], nlp["x"])])
+    g, J = f(x, p)
+    rec = {
+        "nx": prob.nx,
+        "ng": int(nlp["g"].numel()),
+        "g": [float(v) for v in np.asarray(g).ravel()],
+        "jac_nonzeros": [float(v) for v in J.nonzeros()],
+        "jac_rows": [int(v) for v in J.sparsity().get_triplet()[0]],
+        "jac_cols": [int(v) for v in J.sparsity().get_triplet()[1]],
+        # NaN marks an output the pattern does not have; None compares equal to itself
+        "outputs": [None if math.isnan(v) else float(v) for v in np.asarray(prob.outputs(x, p)).ravel()],
+    }
+    if nodes > 8:  # the fine grid only as digests of the exact bytes (keeps the file small)
+        rec = {k: (digest(v) if isinstance(v, list) else v) for k, v in rec.items()}
+    return rec
+
+
+def digest(values: list) -> str:
+    """sha256 of the values as float64 (int64 for indices) bytes."""
+    kind = np.int64 if values and isinstance(values[0], int) else np.float64
+    arr = np.asarray([np.nan if v is None else v for v in values], dtype=kind)
+    return hashlib.sha256(arr.tobytes()).hexdigest()
+
+
+def path_records() -> dict:
+    from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
+
+    ch = CircularChannel.from_degrees(150.0, 0.8)
+    runs = {
+        "push_mu0.5_dF0.5": lambda: load_unload(ch, Friction(0.5, 1.0), direction="push", dF=0.5),
+        "pull_mu0.5_dF1": lambda: load_unload(ch, Friction(0.5, 1.0), direction="pull", dF=1.0),
+        "sinusoid_a0.3_c1_q3": lambda: sinusoid(ch, Friction(0.5, 1.0), amplitude=0.3, cycles=1.0,
+                                                steps_per_quarter=3),
+    }  # fmt: skip
+    out = {}
+    for name, run in runs.items():
+        p = run()
+        rows = p.rows()
+        out[name] = {
+            "numeric": {k: [float(r[k]) if r[k] == r[k] else None for r in rows] for k in NUMERIC},
+            "text": {k: [str(r[k]) for r in rows] for k in TEXT},
+            "events": [[e.kind, float(e.input)] for e in p.events],
+        }
+    return out
+
+
+def main() -> None:
+    data = {
+        "recorded_at": "c6211e7 (before the channel refactor)",
+        "p_values": P_VALUES,
+        "graphs": {
+            f"{c}-{w}-{n}x{m}": graph_values(c, w, n, m) for c, w in PATTERNS for n, m in GRIDS
+        },
+        "paths": path_records(),
+    }
+    GUARD.parent.mkdir(parents=True, exist_ok=True)
+    GUARD.write_text(json.dumps(data, allow_nan=True) + "\n")
+    print(f"wrote {GUARD}")
+
+
+if __name__ == "__main__":
+    main()
