@@ -35,14 +35,27 @@ NUMERIC = [
 TEXT = ["event", "pattern", "wall", "wall_mode", "clamp_mode"]
 
 
+def _circle() -> tuple:
+    """The channel argument of get_problem, where the code takes one (after the refactor)."""
+    import inspect
+
+    from elastica_nlp.nlp import get_problem
+
+    if len(inspect.signature(get_problem).parameters) < 3:
+        return ()
+    from elastica_nlp import CircularChannel
+
+    return (CircularChannel.from_degrees(150.0, 0.8),)
+
+
 def graph_values(contact: str, wall: str | None, nodes: int, substeps: int) -> dict:
     """g, dg/dx (nonzeros) and the outputs of one NLP at a reproducible point near the arc."""
     from elastica_nlp.inputs import Discretisation
-    from elastica_nlp.nlp import get_problem
+    from elastica_nlp.nlp import OUTPUTS, get_problem
     from elastica_nlp.patterns import Pattern
 
     pattern = Pattern.free() if contact == "none" else Pattern(contact, wall)
-    prob = get_problem(pattern, Discretisation(nodes=nodes, substeps=substeps))
+    prob = get_problem(pattern, Discretisation(nodes=nodes, substeps=substeps), *_circle())
     rng = np.random.default_rng(1234 + 17 * nodes + len(contact) + (0 if wall is None else len(wall)))
     x = 0.5 + 0.3 * rng.standard_normal(prob.nx)
     p = np.array(P_VALUES)
@@ -56,12 +69,20 @@ def graph_values(contact: str, wall: str | None, nodes: int, substeps: int) -> d
         "jac_nonzeros": [float(v) for v in J.nonzeros()],
         "jac_rows": [int(v) for v in J.sparsity().get_triplet()[0]],
         "jac_cols": [int(v) for v in J.sparsity().get_triplet()[1]],
-        # NaN marks an output the pattern does not have; None compares equal to itself
-        "outputs": [None if math.isnan(v) else float(v) for v in np.asarray(prob.outputs(x, p)).ravel()],
+        # by name (the refactor may add outputs); NaN marks one the pattern does not have (None)
+        "outputs": {
+            k: None if math.isnan(v) else float(v)
+            for k, v in zip(OUTPUTS, np.asarray(prob.outputs(x, p)).ravel(), strict=True)
+        },
     }
-    if nodes > 8:  # the fine grid only as digests of the exact bytes (keeps the file small)
-        rec = {k: (digest(v) if isinstance(v, list) else v) for k, v in rec.items()}
     return rec
+
+
+def compact(rec: dict, names: list[str]) -> dict:
+    """The fine grid's record as digests of the exact bytes (keeps the file small); outputs by ``names``."""
+    out = {k: (digest(v) if isinstance(v, list) else v) for k, v in rec.items()}
+    out["outputs"] = digest([rec["outputs"][k] for k in names])
+    return out
 
 
 def digest(values: list) -> str:
@@ -94,12 +115,18 @@ def path_records() -> dict:
 
 
 def main() -> None:
+    from elastica_nlp.nlp import OUTPUTS
+
+    graphs = {}
+    for c, w in PATTERNS:
+        for n, m in GRIDS:
+            rec = graph_values(c, w, n, m)
+            graphs[f"{c}-{w}-{n}x{m}"] = compact(rec, list(OUTPUTS)) if n > 8 else rec
     data = {
         "recorded_at": "c6211e7 (before the channel refactor)",
         "p_values": P_VALUES,
-        "graphs": {
-            f"{c}-{w}-{n}x{m}": graph_values(c, w, n, m) for c, w in PATTERNS for n, m in GRIDS
-        },
+        "output_names": list(OUTPUTS),
+        "graphs": graphs,
         "paths": path_records(),
     }
     GUARD.parent.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,7 @@ import make_circle_guard as guard
 import pytest
 
 DATA = json.loads(guard.GUARD.read_text())
+NAMES = DATA["output_names"]
 
 
 @pytest.mark.parametrize("key", list(DATA["graphs"]))
@@ -22,9 +23,10 @@ def test_nlp_graph_values_identical(key: str) -> None:
     contact, wall, grid = key.split("-")
     nodes, substeps = (int(v) for v in grid.split("x"))
     now = guard.graph_values(contact, None if wall == "None" else wall, nodes, substeps)
-    then = DATA["graphs"][key]
+    now["outputs"] = {k: now["outputs"][k] for k in NAMES}  # the outputs recorded, by name
     if nodes > 8:
-        now = {k: (guard.digest(v) if isinstance(v, list) else v) for k, v in now.items()}
+        now = guard.compact(now, NAMES)
+    then = DATA["graphs"][key]
     for k in then:
         assert now[k] == then[k], f"{key}: {k} differs"
 

@@ -1,0 +1,304 @@
+"""The channel interface: two walls, two clamps and the rod's reference state.
+
+A channel is dimensionless (lengths / the channel's length scale, e.g. the outer radius r_o of the
+paper's circle). It supplies, in numpy and as CasADi SX expressions of its parameter vector ``p``:
+
+- the outer wall (left of the rod's running direction A -> B) and the inner wall (right), as
+  :class:`~elastica_nlp.channels.walls.WallCurve` objects;
+- the clamp poses at A and B (position and tangent angle; B's angle continuous with A's along
+  the reference state);
+- the reference state of the rod: the circular arc through A and B tangent to both clamps, with
+  zero internal force (so clamp B carries no load at the start), of length s_B0;
+- signed clearances and projections of points onto each wall.
+
+Channels with equal :meth:`Channel.family` share one built NLP; their differences are the numeric
+parameters (house style point 4). Channel kinds register themselves for :func:`channel_from_dict`.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Hashable
+from dataclasses import dataclass
+from typing import ClassVar
+
+import casadi as ca
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..inputs import Wall
+from .walls import WallCurve, WallGeometry, side_normal
+
+__all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
+
+_REGISTRY: dict[str, type[Channel]] = {}
+
+
+class ChannelError(ValueError):
+    """A channel definition that cannot be used (the message names what is wrong)."""
+
+
+def register(cls: type[Channel]) -> type[Channel]:
+    """Class decorator: make ``cls`` loadable by its ``kind`` (TOML files, saved states)."""
+    _REGISTRY[cls.kind] = cls
+    return cls
+
+
+def channel_from_dict(d: dict) -> Channel:
+    """The channel described by ``d`` (``d["kind"]`` names the class; see each class's ``from_dict``)."""
+    if not isinstance(d, dict) or "kind" not in d:
+        raise ChannelError(f"a channel description needs a 'kind' key, got {d!r}")
+    kind = d["kind"]
+    if kind not in _REGISTRY:
+        raise ChannelError(f"unknown channel kind {kind!r} (expected one of {', '.join(sorted(_REGISTRY))})")
+    return _REGISTRY[kind].from_dict(d)
+
+
+@dataclass(frozen=True)
+class ClampPose:
+    """Position [-] and tangent angle [rad] of a clamp (the rod's direction of travel through it)."""
+
+    x: float
+    y: float
+    theta: float
+
+
+class Channel(ABC):
+    """A planar channel for the elastica: walls, clamps, reference state (see the module docstring)."""
+
+    #: name used in files (TOML ``kind = ...``, saved states, result metadata)
+    kind: ClassVar[str]
+    #: names of the entries of :meth:`parameters`, the channel's part of the NLP parameter vector
+    parameter_names: ClassVar[tuple[str, ...]]
+
+    # -- identity ---------------------------------------------------------------------------------
+    @abstractmethod
+    def parameters(self) -> tuple[float, ...]:
+        """Numeric values of :attr:`parameter_names` (the NLP's channel parameters)."""
+
+    def family(self) -> Hashable:
+        """Key of the NLP family: channels with the same key share one built problem."""
+        return (self.kind,)
+
+    @abstractmethod
+    def to_dict(self) -> dict:
+        """JSON/TOML-ready description with a ``kind`` key (inverse of ``from_dict``)."""
+
+    @classmethod
+    @abstractmethod
+    def from_dict(cls, d: dict) -> Channel:
+        """Build from :meth:`to_dict` output (validated)."""
+
+    @property
+    def label(self) -> str:
+        """Short human-readable description for plots and reports."""
+        return ", ".join(
+            f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in self.to_dict().items()
+        )
+
+    # -- walls ---------------------------------------------------------------------------------
+    @abstractmethod
+    def wall(self, side: Wall) -> WallCurve:
+        """The outer (left of travel) or inner (right) wall."""
+
+    # -- clamps and the reference state (symbolic) --------------------------------------------------
+    @abstractmethod
+    def clamps_sx(self, p) -> tuple:
+        """(x_A, y_A, theta_A, x_B, y_B, theta_B) as expressions of the SX parameters ``p``."""
+
+    @abstractmethod
+    def s_b0_sx(self, p):
+        """Length of the reference state, s_B0, as an expression of ``p``."""
+
+    # -- numeric views ---------------------------------------------------------------------------
+    @property
+    def p(self) -> np.ndarray:
+        return np.array(self.parameters(), dtype=float)
+
+    @property
+    def clamp_a(self) -> ClampPose:
+        xa, ya, ta, *_ = (float(v) for v in _num(self.clamps_sx, self.p))
+        return ClampPose(xa, ya, ta)
+
+    @property
+    def clamp_b(self) -> ClampPose:
+        *_, xb, yb, tb = (float(v) for v in _num(self.clamps_sx, self.p))
+        return ClampPose(xb, yb, tb)
+
+    @property
+    def s_b0(self) -> float:
+        """Length of the reference state [-] (eq. 44: Delta_l = s_B - s_B0)."""
+        return float(_num(lambda p: [self.s_b0_sx(p)], self.p)[0])
+
+    @property
+    def m0(self) -> float:
+        """Moment of the reference arc [-] (its curvature, negative for a clockwise arc)."""
+        a, b = self.clamp_a, self.clamp_b
+        return (b.theta - a.theta) / self.s_b0
+
+    @property
+    def clamp_threshold(self) -> float:
+        """|P_B| / |Q_B| of the free rod while it is symmetric: clamp B slips at once below it.
+
+        With mirror-symmetric clamps the force in the free rod is parallel to AB (DESIGN.md), so the
+        ratio is the cotangent of the angle between clamp B's axis and the chord AB: cot(psi/2) on
+        the paper's circle (Liu & Chen 2012, Figs 9-11).
+        """
+        a, b = self.clamp_a, self.clamp_b
+        chord = math.atan2(b.y - a.y, b.x - a.x)
+        return 1.0 / math.tan(abs(b.theta - chord))
+
+    def reference_shape(self, s) -> np.ndarray:
+        """The reference arc (theta, x, y, M) at arc lengths ``s``, shape (4, len(s))."""
+        s = np.asarray(s, dtype=float)
+        a = self.clamp_a
+        m0 = self.m0
+        th = a.theta + m0 * s
+        if abs(m0) < 1e-14:
+            x, y = a.x + np.cos(a.theta) * s, a.y + np.sin(a.theta) * s
+        else:
+            x = a.x + (np.sin(th) - math.sin(a.theta)) / m0
+            y = a.y - (np.cos(th) - math.cos(a.theta)) / m0
+        return np.stack([th, x, y, np.full_like(th, m0)])
+
+    # -- clearance and projection (numeric) ---------------------------------------------------------
+    def project(self, x, y, side: Wall) -> tuple[np.ndarray, np.ndarray]:
+        """Wall parameter of the closest wall point and the signed clearance (>= 0 inside).
+
+        Nearest sample of a dense wall polyline, then Newton on (q - r(u)) . t(u) = 0; the clearance is
+        (q - r(u)) . n_in with n_in the wall normal pointing into the channel.
+        """
+        q = np.stack([np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))])
+        wall = self.wall(side)
+        tree, us = self._tree(side)
+        _, idx = tree.query(q.T)
+        u = us[idx]
+        lo, hi = wall.u_range_for(self.p)
+        for _ in range(4):
+            g = wall.geometry(u, self.p)
+            d = q - g.point
+            t = np.stack([g.tx, g.ty])
+            f = np.sum(d * t, axis=0)
+            nl = np.stack([-g.ty, g.tx])
+            df = -g.speed + g.kappa * g.speed * np.sum(d * nl, axis=0)
+            step = np.where(np.abs(df) > 1e-300, f / np.where(df == 0, 1.0, df), 0.0)
+            u = np.clip(u - step, lo, hi)
+        g = wall.geometry(u, self.p)
+        gap = np.sum((q - g.point) * side_normal(g, side), axis=0)
+        return u, gap
+
+    def clearance(self, x, y, side: Wall) -> np.ndarray:
+        """Signed distance of points (x, y) from ``side`` into the channel [-] (< 0: penetration)."""
+        return self.project(x, y, side)[1]
+
+    def _tree(self, side: Wall):
+        cache = self.__dict__.setdefault("_trees", {})
+        if side not in cache:
+            g = self.wall(side).sample(self.p, 4001)
+            cache[side] = (cKDTree(g.point.T), g.u)
+        return cache[side]
+
+    # -- checks ------------------------------------------------------------------------------------
+    def check(self) -> None:
+        """Raise :class:`ChannelError` if the walls cross or fold, a clamp lies outside the channel,
+        or the reference rod leaves it."""
+        outer, inner = (self.wall(w).sample(self.p, 1201) for w in (Wall.OUTER, Wall.INNER))
+        for g, w in ((outer, Wall.OUTER), (inner, Wall.INNER)):
+            if not np.all(np.isfinite(g.point)) or not np.all(g.speed > 0):
+                raise ChannelError(
+                    f"the {w.value} wall is not a regular curve (non-finite point or zero speed)"
+                )
+            if _self_intersects(g.point):
+                raise ChannelError(f"the {w.value} wall intersects itself")
+        if _polylines_cross(outer.point, inner.point):
+            raise ChannelError("the outer and the inner wall cross each other")
+        for name, c in (("A", self.clamp_a), ("B", self.clamp_b)):
+            for w in (Wall.OUTER, Wall.INNER):
+                gap = float(self.clearance(c.x, c.y, w)[0])
+                if not gap > 0:
+                    raise ChannelError(
+                        f"clamp {name} at ({c.x:.6g}, {c.y:.6g}) lies outside the channel "
+                        f"(clearance to the {w.value} wall {gap:.3g})"
+                    )
+        s = np.linspace(0.0, self.s_b0, 401)
+        st = self.reference_shape(s)
+        for w in (Wall.OUTER, Wall.INNER):
+            gap = self.clearance(st[1], st[2], w)
+            k = int(np.argmin(gap))
+            if not gap[k] > 0:
+                raise ChannelError(
+                    f"the reference rod (the arc through A and B tangent to both clamps) leaves the channel "
+                    f"through the {w.value} wall at s = {s[k]:.4g} (clearance {gap[k]:.3g})"
+                )
+
+    def check_discretisation(self, nodes: int) -> None:
+        """Raise :class:`ChannelError` if a wall turns by more than 0.25 rad within one shooting
+        interval of the reference rod (s_B0 / nodes): the RK4 grid could not follow a line contact."""
+        h = self.s_b0 / nodes
+        for w in (Wall.OUTER, Wall.INNER):
+            g = self.wall(w).sample(self.p, 2001)
+            kmax = float(np.max(np.abs(g.kappa)))
+            if kmax * h > 0.25:
+                need = math.ceil(self.s_b0 * kmax / 0.25)
+                raise ChannelError(
+                    f"the {w.value} wall is too sharply curved for {nodes} shooting intervals per segment "
+                    f"(|kappa_w| up to {kmax:.3g}; the wall turns {kmax * h:.2f} rad within one interval "
+                    f"of length {h:.3g}); use at least {need} nodes"
+                )
+
+    def geometry(self, side: Wall, u) -> WallGeometry:
+        """Numeric geometry of ``side`` at parameters ``u`` (convenience)."""
+        return self.wall(side).geometry(u, self.p)
+
+    # -- TOML ----------------------------------------------------------------------------------------
+    def save_toml(self, path) -> None:
+        """Write :meth:`to_dict` as a TOML file (atomically)."""
+        import tomli_w
+
+        from ..io import atomic_write_text
+
+        atomic_write_text(path, tomli_w.dumps(self.to_dict()))
+
+
+def _num(fn, p: np.ndarray) -> list[float]:
+    """Evaluate an SX-building function of the parameters numerically."""
+    ps = ca.SX.sym("p", p.size)
+    out = [ca.SX(v) if not isinstance(v, ca.SX) else v for v in fn(ps)]
+    f = ca.Function("num", [ps], out)
+    return [float(v) for v in f(p)] if len(out) > 1 else [float(f(p))]
+
+
+def _segments(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return pts[:, :-1].T, pts[:, 1:].T
+
+
+def _cross_pairs(a0, a1, b0, b1) -> np.ndarray:
+    """Boolean matrix: segment i of a properly crosses segment j of b (orientation test)."""
+
+    def orient(p, q, r):
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+            - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
+
+    A0, A1 = a0[:, None, :], a1[:, None, :]
+    B0, B1 = b0[None, :, :], b1[None, :, :]
+    o1, o2 = orient(A0, A1, B0), orient(A0, A1, B1)
+    o3, o4 = orient(B0, B1, A0), orient(B0, B1, A1)
+    return (o1 * o2 < 0) & (o3 * o4 < 0)
+
+
+def _polylines_cross(a: np.ndarray, b: np.ndarray, n: int = 400) -> bool:
+    a = a[:, :: max(1, a.shape[1] // n)]
+    b = b[:, :: max(1, b.shape[1] // n)]
+    return bool(np.any(_cross_pairs(*_segments(a), *_segments(b))))
+
+
+def _self_intersects(a: np.ndarray, n: int = 400) -> bool:
+    a = a[:, :: max(1, a.shape[1] // n)]
+    s0, s1 = _segments(a)
+    m = _cross_pairs(s0, s1, s0, s1)
+    k = m.shape[0]
+    near = np.abs(np.arange(k)[:, None] - np.arange(k)[None, :]) <= 1  # neighbours share an end
+    return bool(np.any(m & ~near))

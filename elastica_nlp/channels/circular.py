@@ -1,0 +1,175 @@
+"""The paper's circular channel (Liu & Chen 2012, Fig. 1) through the channel interface.
+
+Everything specific to the circle lives here: the closed forms of the walls (parametrised by the
+tangent angle, eq. 16-17, 39-40), the clamps at +-psi/2 (eq. 10-15), the mid-radius reference arc
+(s_B0 = psi (1+eta)/2), the clearance as a distance from the centre O, and the clamp threshold
+cot(psi/2). The expressions are written exactly as before the channel refactor, so that the circle
+stays bit-identical (tests/test_circle_guard.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..inputs import Wall, _check_range
+from .base import Channel, ChannelError, ClampPose, register
+from .walls import ArcWall
+
+__all__ = ["CircularChannel"]
+
+
+def _centre(p):
+    psi, eta = p[0], p[1]
+    return 0.5 * (1 + eta) * ca.sin(psi / 2), -0.5 * (1 + eta) * ca.cos(psi / 2)
+
+
+def _span(p):
+    """The wall between the clamps' angular positions (the parameter is the tangent angle, which
+    decreases along the running direction)."""
+    return (-0.5 * float(p[0]), 0.5 * float(p[0]))
+
+
+_OUTER = ArcWall(_centre, lambda p: 1.0, Wall.OUTER, _span)
+_INNER = ArcWall(_centre, lambda p: p[1], Wall.INNER, _span)
+
+
+@register
+@dataclass(frozen=True)
+class CircularChannel(Channel):
+    """The paper's circular channel, dimensionless (outer radius 1).
+
+    Parameters
+    ----------
+    psi : float
+        Span angle [rad], in (0, pi). Use :meth:`from_degrees` to give degrees.
+    eta : float
+        Radius ratio r_i/r_o [-], in (0, 1).
+    """
+
+    psi: float
+    eta: float
+
+    kind = "circular"
+    parameter_names = ("psi", "eta")
+
+    def __post_init__(self) -> None:
+        psi = _check_range("psi", self.psi, 0.0, 2 * math.pi, "rad")
+        eta = _check_range("eta", self.eta, 0.0, 1.0, "dimensionless, r_i/r_o")
+        object.__setattr__(self, "psi", psi)
+        object.__setattr__(self, "eta", eta)
+
+    @classmethod
+    def from_degrees(cls, psi_deg: float, eta: float) -> CircularChannel:
+        """Build from a span angle in degrees [deg], in (0, 360)."""
+        psi_deg = _check_range("psi_deg", psi_deg, 0.0, 360.0, "deg")
+        return cls(psi=math.radians(psi_deg), eta=eta)
+
+    # -- channel interface -------------------------------------------------------------------------
+    def parameters(self) -> tuple[float, ...]:
+        return (self.psi, self.eta)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "psi_deg": self.psi_deg, "eta": self.eta}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CircularChannel:
+        extra = set(d) - {"kind", "psi_deg", "eta"}
+        if extra:
+            raise ChannelError(
+                f"a circular channel takes psi_deg and eta, got also {', '.join(sorted(extra))}"
+            )
+        missing = {"psi_deg", "eta"} - set(d)
+        if missing:
+            raise ChannelError(f"a circular channel needs {', '.join(sorted(missing))}")
+        return cls.from_degrees(d["psi_deg"], d["eta"])
+
+    @property
+    def label(self) -> str:
+        return f"circular, psi = {self.psi_deg:g} deg, eta = {self.eta:g}"
+
+    def wall(self, side: Wall):
+        return _OUTER if Wall(side) is Wall.OUTER else _INNER
+
+    def clamps_sx(self, p) -> tuple:
+        psi, eta = p[0], p[1]
+        return (0, 0, psi / 2, (1 + eta) * ca.sin(psi / 2), 0, -psi / 2)
+
+    def s_b0_sx(self, p):
+        return 0.5 * p[0] * (1 + p[1])
+
+    # -- closed forms (numeric) ----------------------------------------------------------------------
+    @property
+    def psi_deg(self) -> float:
+        return math.degrees(self.psi)
+
+    def radius(self, wall: Wall) -> float:
+        """Wall radius rho [-]: 1 for the outer wall, eta for the inner wall."""
+        return 1.0 if Wall(wall) is Wall.OUTER else self.eta
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        """Channel centre O."""
+        h = 0.5 * (1.0 + self.eta)
+        return (h * math.sin(self.psi / 2), -h * math.cos(self.psi / 2))
+
+    @property
+    def clamp_a(self) -> ClampPose:
+        return ClampPose(0.0, 0.0, self.psi / 2)
+
+    @property
+    def clamp_b(self) -> ClampPose:
+        """Pose of clamp B (eq. 13-15)."""
+        return ClampPose((1.0 + self.eta) * math.sin(self.psi / 2), 0.0, -self.psi / 2)
+
+    @property
+    def s_b0(self) -> float:
+        """Length of the initial mid-radius arc, psi (1+eta)/2 [-]."""
+        return 0.5 * self.psi * (1.0 + self.eta)
+
+    @property
+    def m0(self) -> float:
+        """Moment of the initial mid-radius arc, -2/(1+eta) [-]."""
+        return -2.0 / (1.0 + self.eta)
+
+    @property
+    def clamp_threshold(self) -> float:
+        """cot(psi/2): the free rod's |P_B|/|Q_B| (DESIGN.md; Figs 9-11)."""
+        return 1.0 / math.tan(self.psi / 2)
+
+    def wall_point(self, phi: float, wall: Wall) -> tuple[float, float]:
+        """Point of ``wall`` at angular position ``phi`` [rad] (eq. 16-17)."""
+        ox, oy = self.centre
+        rho = self.radius(wall)
+        return (ox - rho * math.sin(phi), oy + rho * math.cos(phi))
+
+    def reference_shape(self, s) -> np.ndarray:
+        """The mid-radius arc: theta = psi/2 - s/r0, r = O + r0 (-sin theta, cos theta)."""
+        r0 = 0.5 * (1 + self.eta)
+        ox, oy = self.centre
+        th = self.psi / 2 - np.asarray(s) / r0
+        return np.stack([th, ox - r0 * np.sin(th), oy + r0 * np.cos(th), np.full_like(th, -1 / r0)])
+
+    def project(self, x, y, side: Wall) -> tuple[np.ndarray, np.ndarray]:
+        """Tangent angle of the closest wall point and the clearance |r - O| distance form."""
+        x = np.atleast_1d(np.asarray(x, float))
+        y = np.atleast_1d(np.asarray(y, float))
+        ox, oy = self.centre
+        # W(phi) = O + rho(-sin phi, cos phi): the closest point has (-sin phi, cos phi) along r - O
+        phi = np.arctan2(-(x - ox), y - oy)
+        return phi, self.clearance(x, y, side)
+
+    def clearance(self, x, y, side: Wall) -> np.ndarray:
+        """1 - |r - O| (outer wall) or |r - O| - eta (inner wall)."""
+        ox, oy = self.centre
+        d = np.hypot(np.asarray(x, float) - ox, np.asarray(y, float) - oy)
+        return (1.0 - d) if Wall(side) is Wall.OUTER else (d - self.eta)
+
+    def check(self) -> None:
+        """The circle is valid by construction (psi and eta checked in ``__post_init__``)."""
+
+    def check_discretisation(self, nodes: int) -> None:
+        """Any grid of >= 2 nodes follows the circle (constant curvature, closed-form line contact)."""

@@ -1,0 +1,499 @@
+"""Channels of general shape: the elliptic bend, a centreline with a width profile, user walls.
+
+All of them are :class:`CurveChannel` objects: two :class:`~elastica_nlp.channels.walls.CurveWall`
+walls written in CasADi-compatible math, and clamp poses. The reference state is the force-free
+circular arc through A and B tangent to both clamps, which exists when the clamp directions are
+mirror images about the chord AB (checked on construction).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Hashable, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..inputs import Wall, _check_range, check_finite
+from .base import Channel, ChannelError, ClampPose, register
+from .walls import CurveWall
+
+__all__ = ["CurveChannel", "EllipticChannel", "CentrelineChannel", "ParametricChannel"]
+
+#: Largest mismatch [rad] between clamp B's direction and the mirror image of A's about AB.
+SYMMETRY_TOL = 1e-9
+
+
+def _arc_through(a: ClampPose, bx: float, by: float) -> tuple[float, float]:
+    """(theta_B, length) of the circular arc from A (tangent theta_A) through (bx, by)."""
+    chord = math.atan2(by - a.y, bx - a.x)
+    turn = 2.0 * (a.theta - chord)  # clockwise turning, positive like the paper's arc
+    c = math.hypot(bx - a.x, by - a.y)
+    length = c if abs(turn) < 1e-12 else c * (turn / 2) / math.sin(turn / 2)
+    return a.theta - turn, length
+
+
+class CurveChannel(Channel):
+    """A channel from two curve walls and two clamp poses (no NLP parameters: constants).
+
+    Subclasses set ``self._outer``, ``self._inner`` (:class:`CurveWall`), ``self._a``, ``self._b``
+    (:class:`ClampPose`, B's angle given modulo 2 pi) and call :meth:`_finish`.
+    """
+
+    parameter_names: tuple[str, ...] = ()
+
+    def _finish(self) -> None:
+        a, b = self._a, self._b
+        theta_b, length = _arc_through(a, b.x, b.y)
+        mismatch = math.remainder(b.theta - theta_b, 2 * math.pi)
+        if abs(mismatch) > SYMMETRY_TOL:
+            raise ChannelError(
+                "the clamp directions at A and B must be mirror images about the chord AB, so that the "
+                "force-free reference state (the circular arc through A and B tangent to both clamps) "
+                f"exists; clamp B's direction differs from that arc's by {mismatch:.3g} rad "
+                f"(A: theta = {a.theta:.6g}, B: theta = {b.theta:.6g}, arc at B: {theta_b:.6g})"
+            )
+        self._b = ClampPose(b.x, b.y, theta_b)
+        self._s_b0 = length
+        self.check()
+
+    def parameters(self) -> tuple[float, ...]:
+        return ()
+
+    def family(self) -> Hashable:
+        # the walls' constants are baked into the NLP graph: one NLP per channel definition
+        desc = getattr(self, "_description", None)
+        return (self.kind, repr(desc)) if desc is not None else (self.kind, id(self))
+
+    def wall(self, side: Wall) -> CurveWall:
+        return self._outer if Wall(side) is Wall.OUTER else self._inner
+
+    def clamps_sx(self, p) -> tuple:
+        a, b = self._a, self._b
+        return (a.x, a.y, a.theta, b.x, b.y, b.theta)
+
+    def s_b0_sx(self, p):
+        return self._s_b0
+
+    @property
+    def clamp_a(self) -> ClampPose:
+        return self._a
+
+    @property
+    def clamp_b(self) -> ClampPose:
+        return self._b
+
+    @property
+    def s_b0(self) -> float:
+        return self._s_b0
+
+
+@register
+class EllipticChannel(CurveChannel):
+    """An elliptic bend, dimensionless by the outer wall's horizontal semi-axis.
+
+    Centre O, aspect b = vertical / horizontal semi-axis; outer wall O + (-sin phi, b cos phi),
+    inner wall O + eta (-sin phi, b cos phi); clamps A and B at the mid-curve points
+    O + (1+eta)/2 (-+sin(psi/2), b cos(psi/2)) with the mid-curve's tangent there (A at the left,
+    the rod running clockwise as in the paper, x along AB, A at the origin). The reference rod is
+    the circular arc through A and B tangent to both clamps; b = 1 is the paper's channel.
+
+    The wall parameter is u = -phi (increasing along the running direction); the NLP takes
+    (psi, eta, aspect) as parameters, so one built problem serves every ellipse.
+
+    Parameters
+    ----------
+    psi_deg : float
+        Span angle [deg], in (0, 180).
+    eta : float
+        Ratio of the inner to the outer wall's semi-axes [-], in (0, 1).
+    aspect : float
+        b, the walls' vertical over horizontal semi-axis [-], in (0.2, 5).
+    """
+
+    kind = "elliptic"
+    parameter_names = ("psi", "eta", "aspect")
+
+    def __init__(self, psi_deg: float, eta: float, aspect: float = 1.0) -> None:
+        self.psi_deg = _check_range("psi_deg", psi_deg, 0.0, 180.0, "deg")
+        self.eta = _check_range("eta", eta, 0.0, 1.0, "dimensionless, inner/outer semi-axis")
+        self.aspect = _check_range("aspect", aspect, 0.2, 5.0, "dimensionless, vertical/horizontal semi-axis")
+        self.psi = math.radians(self.psi_deg)
+        span = (-self.psi / 2, self.psi / 2)
+        self._outer = CurveWall(_ellipse(1.0), span, Wall.OUTER, n_params=3, arc_origin=0.0)
+        self._inner = CurveWall(_ellipse(None), span, Wall.INNER, n_params=3, arc_origin=0.0)
+        th_a = math.atan2(self.aspect * math.sin(self.psi / 2), math.cos(self.psi / 2))
+        self._a = ClampPose(0.0, 0.0, th_a)
+        self._b = ClampPose((1 + self.eta) * math.sin(self.psi / 2), 0.0, -th_a)
+        self._finish()
+
+    def parameters(self) -> tuple[float, ...]:
+        return (self.psi, self.eta, self.aspect)
+
+    def family(self) -> Hashable:
+        return (self.kind,)
+
+    def clamps_sx(self, p) -> tuple:
+        psi, eta, b = p[0], p[1], p[2]
+        th = ca.atan2(b * ca.sin(psi / 2), ca.cos(psi / 2))
+        return (0, 0, th, (1 + eta) * ca.sin(psi / 2), 0, -th)
+
+    def s_b0_sx(self, p):
+        psi, eta, b = p[0], p[1], p[2]
+        th = ca.atan2(b * ca.sin(psi / 2), ca.cos(psi / 2))
+        return th * (1 + eta) * ca.sin(psi / 2) / ca.sin(th)
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        h = 0.5 * (1.0 + self.eta)
+        return (h * math.sin(self.psi / 2), -h * self.aspect * math.cos(self.psi / 2))
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "psi_deg": self.psi_deg, "eta": self.eta, "aspect": self.aspect}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> EllipticChannel:
+        _keys(d, "elliptic", required={"psi_deg", "eta"}, optional={"aspect"})
+        return cls(d["psi_deg"], d["eta"], d.get("aspect", 1.0))
+
+    def __repr__(self) -> str:
+        return f"EllipticChannel(psi_deg={self.psi_deg!r}, eta={self.eta!r}, aspect={self.aspect!r})"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, EllipticChannel) and self.parameters() == other.parameters()
+
+    def __hash__(self) -> int:
+        return hash((self.kind, self.parameters()))
+
+
+def _ellipse(rho: float | None) -> Callable:
+    """Wall position of the ellipse family for scale rho (None: the inner wall, rho = eta)."""
+
+    def position(u, p):
+        psi, eta, b = p[0], p[1], p[2]
+        r = eta if rho is None else rho
+        ox = 0.5 * (1 + eta) * ca.sin(psi / 2)
+        oy = -0.5 * (1 + eta) * b * ca.cos(psi / 2)
+        return (ox + r * ca.sin(u), oy + r * b * ca.cos(u))
+
+    return position
+
+
+@register
+class CentrelineChannel(CurveChannel):
+    """A channel given by its centreline and a half-width profile; the walls are the offset curves.
+
+    Parameters
+    ----------
+    centreline : callable
+        ``c(u) -> (x, y)`` in CasADi-compatible math, u increasing from A to B. See also
+        :meth:`from_points` (sampled points, smoothing spline) and :meth:`arc` (a circular bend).
+    half_width : float or callable
+        Half the channel width [-], constant or ``h(u)`` in CasADi-compatible math.
+    u_range : (float, float)
+        Parameter interval; the clamps sit on the centreline at its ends.
+    description : dict, optional
+        What :meth:`to_dict` returns (set by the constructors that can be saved to TOML).
+    """
+
+    kind = "centreline"
+
+    def __init__(
+        self,
+        centreline: Callable,
+        half_width: float | Callable,
+        u_range: tuple[float, float],
+        *,
+        description: dict | None = None,
+    ) -> None:
+        u0, u1 = (check_finite("u_range", v) for v in u_range)
+        if not u0 < u1:
+            raise ChannelError(f"u_range must be increasing, got {u_range!r}")
+        h = _as_callable(half_width, "half_width")
+        self._description = description
+        self._centreline = centreline
+        self._half_width = h
+        self._outer = CurveWall(_offset(centreline, h, +1.0), (u0, u1), Wall.OUTER)
+        self._inner = CurveWall(_offset(centreline, h, -1.0), (u0, u1), Wall.INNER)
+        self._check_offsets(u0, u1)
+        c = _centreline_function(centreline)
+        self._a = _pose(c, u0)
+        self._b = _pose(c, u1)
+        self._finish()
+
+    def _check_offsets(self, u0: float, u1: float) -> None:
+        """Half-width x centreline curvature must stay below 1 on the concave side (else the offset
+        wall folds back on itself), and the half-width must be positive."""
+        u = ca.SX.sym("u")
+        c = ca.vertcat(*self._centreline(u))
+        c1 = ca.jacobian(c, u)
+        c2 = ca.jacobian(c1, u)
+        kap = (c1[0] * c2[1] - c1[1] * c2[0]) / (c1[0] ** 2 + c1[1] ** 2) ** 1.5
+        f = ca.Function("offset_check", [u], [kap, self._half_width(u)])
+        us = np.linspace(u0, u1, 2001)
+        kv, hv = (np.asarray(v).ravel() for v in f.map(us.size)(us[None, :]))
+        if not np.all(hv > 0):
+            k = int(np.argmin(hv))
+            raise ChannelError(f"the half-width must be > 0, got {hv[k]:.3g} at u = {us[k]:.4g}")
+        fold = hv * np.abs(kv)
+        k = int(np.argmax(fold))
+        if fold[k] >= 1.0:
+            side = "inner" if kv[k] < 0 else "outer"
+            raise ChannelError(
+                f"the {side} wall folds: half-width x centreline curvature = {fold[k]:.3g} >= 1 "
+                f"at u = {us[k]:.4g} "
+                f"(half-width {hv[k]:.3g}, centreline radius of curvature {1 / abs(kv[k]):.3g})"
+            )
+
+    @classmethod
+    def arc(
+        cls,
+        psi_deg: float,
+        radius: float,
+        half_width: float,
+        *,
+        narrowing: dict | None = None,
+    ) -> CentrelineChannel:
+        """A circular bend of centreline radius ``radius`` and span ``psi_deg``, in the paper's frame
+        (A at the origin, x along AB, the rod running clockwise), with an optional Gaussian narrowing
+        ``{"at": u_l / (psi/2) in [-1, 1], "depth": fraction of the half-width removed, "length": [rad]}``.
+
+        With ``radius = (1 + eta)/2`` and ``half_width = (1 - eta)/2`` this is the paper's channel.
+        """
+        psi_deg = _check_range("psi_deg", psi_deg, 0.0, 180.0, "deg")
+        radius = _check_range("radius", radius, 0.0, math.inf, "dimensionless")
+        half_width = _check_range("half_width", half_width, 0.0, radius, "dimensionless")
+        psi = math.radians(psi_deg)
+        ox, oy = radius * math.sin(psi / 2), -radius * math.cos(psi / 2)
+
+        def centre(u):
+            return (ox + radius * ca.sin(u), oy + radius * ca.cos(u))
+
+        desc: dict = {
+            "kind": cls.kind,
+            "arc": {"psi_deg": psi_deg, "radius": radius},
+            "half_width": half_width,
+        }
+        h: float | Callable = half_width
+        if narrowing is not None:
+            at, depth, length = _narrowing(narrowing)
+            u_l = at * psi / 2
+
+            def h(u):  # noqa: F811 - the narrowed profile replaces the constant one
+                return half_width * (1 - depth * ca.exp(-(((u - u_l) / length) ** 2)))
+
+            desc["narrowing"] = {"at": at, "depth": depth, "length": length}
+        return cls(centre, h, (-psi / 2, psi / 2), description=desc)
+
+    @classmethod
+    def from_points(
+        cls,
+        points: Sequence[Sequence[float]] | np.ndarray,
+        half_width: float | Sequence[Sequence[float]],
+        *,
+        smoothing: float = 0.0,
+    ) -> CentrelineChannel:
+        """A centreline through sampled points (in order from A to B), as a quintic smoothing spline.
+
+        Parameters
+        ----------
+        points : (n, 2) array
+            Centreline points [-], n >= 6.
+        half_width : float or (m, 2) array
+            Constant half-width, or (t, h) pairs with t in [0, 1] the fraction of the centreline's
+            chord length (interpolated by a cubic spline).
+        smoothing : float
+            Smoothing factor of :func:`scipy.interpolate.splprep` (0: interpolate the points).
+        """
+        from scipy.interpolate import PPoly, make_interp_spline, splprep
+
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 6 or not np.all(np.isfinite(pts)):
+            raise ChannelError(
+                f"points must be an (n, 2) array of finite coordinates with n >= 6, got shape {pts.shape}"
+            )
+        chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        if not np.all(np.diff(chord) > 0):
+            raise ChannelError("consecutive centreline points must differ")
+        t = chord / chord[-1]
+        tck, _ = splprep(pts.T, u=t, k=5, s=smoothing)
+        knots, coeffs, k = tck
+        px = PPoly.from_spline((knots, coeffs[0], k))
+        py = PPoly.from_spline((knots, coeffs[1], k))
+
+        def centre(u):
+            return (_ppoly_sx(px, u), _ppoly_sx(py, u))
+
+        desc: dict = {"kind": cls.kind, "points": pts.tolist(), "smoothing": float(smoothing)}
+        if np.ndim(half_width) == 0:
+            h: float | Callable = check_finite("half_width", half_width)
+            desc["half_width"] = h
+        else:
+            prof = np.asarray(half_width, dtype=float)
+            if (
+                prof.ndim != 2
+                or prof.shape[1] != 2
+                or prof.shape[0] < 2
+                or not np.all(np.diff(prof[:, 0]) > 0)
+            ):
+                raise ChannelError("a half_width profile must be (t, h) pairs with increasing t in [0, 1]")
+            hp = PPoly.from_spline(make_interp_spline(prof[:, 0], prof[:, 1], k=min(3, prof.shape[0] - 1)))
+
+            def h(u):
+                return _ppoly_sx(hp, u)
+
+            desc["half_width"] = prof.tolist()
+        return cls(centre, h, (0.0, 1.0), description=desc)
+
+    def to_dict(self) -> dict:
+        if self._description is None:
+            raise ChannelError(
+                "this centreline channel was built from Python callables and cannot be written to a file; "
+                "use CentrelineChannel.arc or CentrelineChannel.from_points for a channel that can"
+            )
+        return dict(self._description)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CentrelineChannel:
+        if "arc" in d:
+            _keys(d, "centreline", required={"arc", "half_width"}, optional={"narrowing"})
+            arc = d["arc"]
+            if not isinstance(arc, dict) or set(arc) != {"psi_deg", "radius"}:
+                raise ChannelError(f"centreline 'arc' must be a table with psi_deg and radius, got {arc!r}")
+            return cls.arc(arc["psi_deg"], arc["radius"], d["half_width"], narrowing=d.get("narrowing"))
+        _keys(d, "centreline", required={"points", "half_width"}, optional={"smoothing"})
+        return cls.from_points(d["points"], d["half_width"], smoothing=d.get("smoothing", 0.0))
+
+    @property
+    def label(self) -> str:
+        if self._description and "arc" in self._description:
+            a = self._description["arc"]
+            s = f"centreline arc, psi = {a['psi_deg']:g} deg, radius = {a['radius']:g}"
+            if "narrowing" in self._description:
+                n = self._description["narrowing"]
+                s += f", narrowing {100 * n['depth']:g}% at {n['at']:g}"
+            return s
+        return "centreline channel"
+
+
+@register
+class ParametricChannel(CurveChannel):
+    """A user's own walls: two parametric curves and the clamp poses.
+
+    Parameters
+    ----------
+    outer, inner : callable
+        ``r(u) -> (x, y)`` in CasADi-compatible math, u increasing in the running direction; the
+        outer wall is the one on the left of travel from A to B.
+    outer_range, inner_range : (float, float)
+        Parameter intervals of the walls.
+    clamp_a, clamp_b : (x, y, theta)
+        Clamp poses [-, -, rad]; theta is the direction of travel (B's must mirror A's about AB).
+
+    See README.md ("Your own channel") for a worked example.
+    """
+
+    kind = "parametric"
+
+    def __init__(
+        self,
+        outer: Callable,
+        inner: Callable,
+        outer_range: tuple[float, float],
+        inner_range: tuple[float, float],
+        clamp_a: tuple[float, float, float],
+        clamp_b: tuple[float, float, float],
+    ) -> None:
+        self._outer = CurveWall(lambda u, p: outer(u), outer_range, Wall.OUTER)
+        self._inner = CurveWall(lambda u, p: inner(u), inner_range, Wall.INNER)
+        self._a = ClampPose(*(check_finite(f"clamp_a[{i}]", v) for i, v in enumerate(clamp_a)))
+        self._b = ClampPose(*(check_finite(f"clamp_b[{i}]", v) for i, v in enumerate(clamp_b)))
+        self._finish()
+
+    def to_dict(self) -> dict:
+        raise ChannelError(
+            "a parametric channel is defined by Python callables and cannot be written to a file; "
+            "save the script that builds it"
+        )
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ParametricChannel:
+        raise ChannelError(
+            "a parametric channel is defined by Python callables: build it in Python (ParametricChannel(...))"
+        )
+
+    @property
+    def label(self) -> str:
+        return "user-defined channel"
+
+
+# -- helpers ---------------------------------------------------------------------------------------
+def _keys(d: dict, kind: str, *, required: set, optional: set = frozenset()) -> None:
+    keys = set(d) - {"kind"}
+    missing = required - keys
+    if missing:
+        raise ChannelError(f"a {kind} channel needs {', '.join(sorted(missing))}")
+    extra = keys - required - optional
+    if extra:
+        allowed = ", ".join(sorted(required | optional))
+        raise ChannelError(f"a {kind} channel takes {allowed}; unknown {', '.join(sorted(extra))}")
+
+
+def _as_callable(h: float | Callable, name: str) -> Callable:
+    if callable(h):
+        return h
+    v = check_finite(name, h)
+    if v <= 0:
+        raise ChannelError(f"{name} must be > 0 [dimensionless], got {v!r}")
+    return lambda u: v + 0 * u
+
+
+def _offset(centreline: Callable, h: Callable, side: float) -> Callable:
+    """Offset curve c + side h n_left of the centreline (side +1: left = outer wall)."""
+
+    def position(u, p):
+        c = ca.vertcat(*centreline(u))
+        c1 = ca.jacobian(c, u)
+        nl = ca.vertcat(-c1[1], c1[0]) / ca.sqrt(c1[0] ** 2 + c1[1] ** 2)
+        r = c + side * h(u) * nl
+        return (r[0], r[1])
+
+    return position
+
+
+def _centreline_function(centreline: Callable) -> ca.Function:
+    u = ca.SX.sym("u")
+    c = ca.vertcat(*centreline(u))
+    return ca.Function("centreline", [u], [c, ca.jacobian(c, u)])
+
+
+def _pose(c: ca.Function, u: float) -> ClampPose:
+    pos, d = (np.asarray(v).ravel() for v in c(u))
+    return ClampPose(float(pos[0]), float(pos[1]), math.atan2(d[1], d[0]))
+
+
+def _narrowing(n: dict) -> tuple[float, float, float]:
+    if not isinstance(n, dict) or set(n) != {"at", "depth", "length"}:
+        raise ChannelError(f"narrowing must be a table with at, depth and length, got {n!r}")
+    at = _check_range("narrowing.at", n["at"], -1.0, 1.0, "fraction of psi/2", lo_open=False, hi_open=False)
+    depth = _check_range("narrowing.depth", n["depth"], 0.0, 1.0, "fraction of the half-width", lo_open=False)
+    length = _check_range("narrowing.length", n["length"], 0.0, math.inf, "rad")
+    return at, depth, length
+
+
+def _ppoly_sx(pp, u):
+    """A scipy PPoly (piecewise polynomial) as an SX expression of ``u`` (clamped to its breaks)."""
+    x, c = pp.x, pp.c
+    k = c.shape[0] - 1
+
+    def piece(i):
+        d = u - float(x[i])
+        v = 0
+        for m in range(k + 1):
+            v = v * d + float(c[m, i])
+        return v
+
+    expr = piece(0)
+    for i in range(1, c.shape[1]):
+        expr = ca.if_else(u >= float(x[i]), piece(i), expr)
+    return expr
