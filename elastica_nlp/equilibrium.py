@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
-from .nlp import PARAMETERS, EquilibriumProblem, get_problem
+from .channels import Channel
+from .inputs import Discretisation, Friction, SolverOptions, check_finite
+from .nlp import EquilibriumProblem, get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .verify import Shape, Verification, verify
 
@@ -54,17 +55,11 @@ class Guess:
     shape: Callable[[np.ndarray], np.ndarray]
 
 
-def arc_guess(channel: CircularChannel) -> Guess:
-    """The initial mid-radius arc (zero force) as a guess."""
-    r0 = 0.5 * (1 + channel.eta)
-    ox, oy = channel.centre
-
-    def shape(s: np.ndarray) -> np.ndarray:
-        th = channel.psi / 2 - np.asarray(s) / r0
-        return np.stack([th, ox - r0 * np.sin(th), oy + r0 * np.cos(th), np.full_like(th, -1 / r0)])
-
-    vals = {"M_A": -1 / r0, "Q_A": 0.0, "F_A": 0.0, "dl_A": 0.0, "dl_B": 0.0, "s_B": channel.s_b0}
-    return Guess(vals, shape)
+def arc_guess(channel: Channel) -> Guess:
+    """The channel's reference state (the force-free arc through A and B) as a guess."""
+    m0 = channel.m0
+    vals = {"M_A": m0, "Q_A": 0.0, "F_A": 0.0, "dl_A": 0.0, "dl_B": 0.0, "s_B": channel.s_b0}
+    return Guess(vals, channel.reference_shape)
 
 
 @dataclass
@@ -85,7 +80,7 @@ class StepResult:
         Residuals, friction-cone margins and wall clearances.
     """
 
-    channel: CircularChannel
+    channel: Channel
     friction: Friction
     pattern: Pattern
     control: Control
@@ -112,18 +107,12 @@ class StepResult:
     @property
     def label(self) -> str:
         """Human-readable pattern label, e.g. 'sliding point contact (slide+), outer wall; B stuck'."""
-        if self.pattern.contact is Contact.NONE:
-            wall = "free"
-        else:
-            kind = "rolling" if self.wall_mode is WallMode.ROLL else "sliding"
-            extra = "" if self.wall_mode is WallMode.ROLL else f" ({self.wall_mode.value})"  # type: ignore[union-attr]
-            wall = f"{kind} {self.pattern.contact.value} contact{extra}, {self.pattern.wall.value} wall"  # type: ignore[union-attr]
         clamp = {
             ClampMode.STICK: "B stuck",
             ClampMode.SLIP_OUT: "B slipping out",
             ClampMode.SLIP_IN: "B slipping in",
         }
-        return f"{wall}; {clamp[self.clamp_mode]}"
+        return f"{self.pattern.describe(self.wall_mode)}; {clamp[self.clamp_mode]}"
 
     def to_guess(self) -> Guess:
         return Guess(dict(self.values), self.shape)
@@ -150,7 +139,7 @@ class StepResult:
 
     @classmethod
     def from_state_dict(
-        cls, d: dict, channel: CircularChannel, friction: Friction, options: SolverOptions | None = None
+        cls, d: dict, channel: Channel, friction: Friction, options: SolverOptions | None = None
     ) -> StepResult:
         """Inverse of :meth:`to_state_dict`; the verification is recomputed (deterministic)."""
         if d.get("format") != "elastica_nlp.state/1":
@@ -159,7 +148,7 @@ class StepResult:
             )
         pattern = Pattern(Contact(d["pattern"]), None if d["wall"] is None else d["wall"])
         disc = Discretisation(**d["discretisation"])
-        prob = get_problem(pattern, disc)
+        prob = get_problem(pattern, disc, channel)
         x = np.array(d["x"], dtype=float)
         if x.shape != (prob.nx,):
             raise ValueError(f"state has {x.size} variables, the {pattern.label} problem needs {prob.nx}")
@@ -214,69 +203,35 @@ def _nodes_from_shape(
     prob: EquilibriumProblem, vals: dict[str, float], shape: Callable
 ) -> dict[str, np.ndarray]:
     N = prob.disc.nodes
-    pat = prob.pattern
-    s_B = vals["s_B"]
     blocks: dict[str, np.ndarray] = {}
-    if pat.contact is Contact.NONE:
-        spans = [(0.0, s_B)]
-    elif pat.contact is Contact.POINT:
-        spans = [(0.0, vals["s_C"]), (vals["s_C"], s_B)]
-    else:
-        spans = [(0.0, vals["s_C"]), (vals["s_D"], s_B)]
-    for k, (a, b) in enumerate(spans):
+    for k, (a, b) in enumerate(prob.pattern.spans(vals)):
         blocks[f"X{k + 1}"] = np.asarray(shape(np.linspace(a, b, N + 1)))
         blocks[f"L{k + 1}"] = np.array([b - a])
     return blocks
 
 
 def _seed_values(
-    pattern: Pattern, channel: CircularChannel, vals: dict[str, float], shape: Callable
+    pattern: Pattern, channel: Channel, vals: dict[str, float], shape: Callable
 ) -> dict[str, float]:
-    """Fill the contact unknowns a pattern needs but the guess may lack (e.g. after a transition)."""
+    """Fill the unknowns a pattern needs but the guess may lack (e.g. after a transition)."""
     v = dict(vals)
     s_B = v.get("s_B", channel.s_b0)
     if not math.isfinite(v.get("s_B", math.nan)):
         v["s_B"] = s_B
-    if pattern.contact is Contact.NONE:
-        return v
-    rho = channel.radius(pattern.wall)  # type: ignore[arg-type]
-    ox, oy = channel.centre
-    if not math.isfinite(v.get("s_C", math.nan)):
-        # closest approach to the wall along the guessed shape
-        s = np.linspace(0.0, s_B, 401)
-        st = np.asarray(shape(s))
-        d = np.hypot(st[1] - ox, st[2] - oy)
-        k = int(np.argmax(d)) if rho == 1.0 else int(np.argmin(d))
-        v["s_C"] = float(s[k])
-    thC = float(np.asarray(shape(np.array([v["s_C"]])))[0, 0])
-    if not math.isfinite(v.get("theta_C", math.nan)):
-        v["theta_C"] = thC
-    for k in ("R_C", "T_C", "R_D", "mu"):
-        if not math.isfinite(v.get(k, math.nan)):
-            v[k] = 0.0
-    if pattern.contact is Contact.LINE:
-        if not math.isfinite(v.get("theta_D", math.nan)) or v["theta_D"] >= v["theta_C"]:
-            v["theta_D"] = v["theta_C"] - 1e-3 / rho
-            v["s_C"] = v["s_C"] - 0.5e-3
-        v["s_D"] = v["s_C"] + rho * (v["theta_C"] - v["theta_D"])
-        if abs(v["R_D"]) < 1e-12 and math.isfinite(vals.get("R_C", math.nan)):
-            v["R_D"] = 0.5 * vals["R_C"]
-    return v
+    return pattern.seed(v, shape, channel)
 
 
-def _primal_from_guess(prob: EquilibriumProblem, channel: CircularChannel, guess: Guess) -> np.ndarray:
+def _primal_from_guess(prob: EquilibriumProblem, channel: Channel, guess: Guess) -> np.ndarray:
     v = _seed_values(prob.pattern, channel, guess.values, guess.shape)
     blocks: dict[str, np.ndarray | float] = {k: v[k] for k in ("M_A", "Q_A", "F_A", "dl_A") if k in v}
     blocks.update(_nodes_from_shape(prob, v, guess.shape))
-    if prob.pattern.contact is Contact.POINT:
-        blocks.update(R_C=v["R_C"], T_C=v["T_C"])
-    elif prob.pattern.contact is Contact.LINE:
-        blocks.update(dtheta_CD=v["theta_C"] - v["theta_D"], R_D=v["R_D"], mu=v["mu"])
+    blocks.update(prob.pattern.guess_blocks(v, guess.shape, channel, prob.disc.nodes))
     return prob.pack(blocks)
 
 
 def _bounds(
     prob: EquilibriumProblem,
+    channel: Channel,
     friction: Friction,
     control: Control,
     value: float,
@@ -309,18 +264,7 @@ def _bounds(
         fix("c_p"), fix("b_m")
     else:
         fix("c_m"), fix("b_p")
-    if prob.pattern.contact is not Contact.NONE:
-        if friction.mu_wall == 0.0:
-            fix("a_p"), fix("d_m")  # a+ + a- = 2 mu_l R = 0: a- follows
-        elif wall_mode is None:
-            for k in ("d_p", "d_m", "a_p", "a_m"):
-                pos(k)
-        elif wall_mode is WallMode.ROLL:
-            fix("d_p"), fix("d_m")
-        elif wall_mode is WallMode.SLIDE_FWD:
-            fix("a_p"), fix("d_m")
-        else:
-            fix("a_m"), fix("d_p")
+    prob.pattern.fix_friction(fix, pos, friction, wall_mode, lbx, ubx, ix, channel)
     return lbx, ubx
 
 
@@ -328,16 +272,7 @@ def _detect(
     v: dict[str, float], pattern: Pattern, friction: Friction, control: Control
 ) -> tuple[WallMode | None, ClampMode]:
     """Active set of the relaxed solution: which member of each complementarity pair vanished."""
-    wall_mode = None
-    if pattern.contact is not Contact.NONE:
-        if friction.mu_wall == 0.0:
-            wall_mode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
-        elif v["d_p"] > v["a_p"]:
-            wall_mode = WallMode.SLIDE_FWD
-        elif v["d_m"] > v["a_m"]:
-            wall_mode = WallMode.SLIDE_BWD
-        else:
-            wall_mode = WallMode.ROLL
+    wall_mode = pattern.detect_wall_mode(v, friction)
     clamp_mode = ClampMode.STICK
     if control is Control.DISPLACEMENT:
         if friction.mu_clamp == 0.0:
@@ -350,7 +285,7 @@ def _detect(
 
 
 def solve_equilibrium(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     *,
     pattern: Pattern,
@@ -406,7 +341,7 @@ def solve_equilibrium(
         clamp_mode = ClampMode.STICK
     if pattern.contact is Contact.NONE:
         wall_mode = None
-    prob = get_problem(pattern, disc)
+    prob = get_problem(pattern, disc, channel)
 
     warm = (
         isinstance(guess, StepResult)
@@ -424,14 +359,13 @@ def solve_equilibrium(
     if math.isfinite(qb) and abs(qb) > 1e-9:
         sgnQB = math.copysign(1.0, qb)
     else:
+        # the free symmetric rod has Q_B = F_A tan(theta_B - chord) (DESIGN.md)
         sgnQB = math.copysign(
             1.0,
-            (value if control is Control.FORCE else gvals.get("F_A", 1.0)) * math.tan(channel.psi / 2) or 1.0,
+            (value if control is Control.FORCE else gvals.get("F_A", 1.0)) / channel.clamp_threshold or 1.0,
         )
 
     pvals = {
-        "psi": channel.psi,
-        "eta": channel.eta,
         "mu_l": friction.mu_wall,
         "mu_B": friction.mu_clamp,
         "S_ref": reference.slip,
@@ -439,17 +373,19 @@ def solve_equilibrium(
         "tau": opts.complementarity_relax,
         "sgnQB": sgnQB,
     }
-    p = np.array([pvals[k] for k in PARAMETERS])
+    pvals.update(zip(channel.parameter_names, channel.parameters(), strict=True))
+    p = np.array([pvals[k] for k in prob.parameter_names])
+    i_tau = prob.parameter_names.index("tau")
     # fixed input value must be in the primal guess too
     x0[prob.index("F_A" if control is Control.FORCE else "dl_A")] = value
 
     solves: list[tuple[str, int, str]] = []
 
     def run(x0, lam_x0, lam_g0, wmode, cmode, tau, phase):
-        lbx, ubx = _bounds(prob, friction, control, value, wmode, cmode)
+        lbx, ubx = _bounds(prob, channel, friction, control, value, wmode, cmode)
         x0 = np.clip(x0, lbx, ubx)
         pp = p.copy()
-        pp[PARAMETERS.index("tau")] = tau
+        pp[i_tau] = tau
         use_warm = lam_x0 is not None
         solver = prob.solver(
             warm=use_warm, tol=opts.tol, max_iter=opts.max_iter, print_level=opts.print_level
@@ -483,7 +419,7 @@ def solve_equilibrium(
     v["dl"] = v["dl_A"] - v["dl_B"]
     if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
         wall_mode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
-    if pattern.contact is not Contact.NONE and pattern.contact is Contact.POINT:
+    if pattern.contact is Contact.POINT:
         v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
 
     res = _assemble(
@@ -535,13 +471,7 @@ def _assemble(
     pattern, disc = prob.pattern, prob.disc
     nodes = {}
     blocks = prob.unpack(x)
-    if pattern.contact is Contact.NONE:
-        spans = [(0.0, v["s_B"])]
-    elif pattern.contact is Contact.POINT:
-        spans = [(0.0, v["s_C"]), (v["s_C"], v["s_B"])]
-    else:
-        spans = [(0.0, v["s_C"]), (v["s_D"], v["s_B"])]
-    for k, (a, b) in enumerate(spans):
+    for k, (a, b) in enumerate(pattern.spans(v)):
         nodes[f"X{k + 1}"] = (np.linspace(a, b, disc.nodes + 1), blocks[f"X{k + 1}"])
     if ok:
         ver, shape = verify(

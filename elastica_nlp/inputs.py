@@ -6,9 +6,10 @@ the range expected and the unit (house style point 2).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from enum import Enum
+
+from .validation import check_finite
+from .validation import check_range as _check_range
 
 __all__ = [
     "CircularChannel",
@@ -18,106 +19,6 @@ __all__ = [
     "Wall",
     "check_finite",
 ]
-
-
-def check_finite(name: str, value: object, unit: str = "dimensionless") -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real number."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {v!r}")
-    return v
-
-
-def _check_range(
-    name: str, value: object, lo: float, hi: float, unit: str, *, lo_open: bool = True, hi_open: bool = True
-) -> float:
-    v = check_finite(name, value, unit)
-    below = v <= lo if lo_open else v < lo
-    above = v >= hi if hi_open else v > hi
-    if below or above:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        raise ValueError(f"{name} must lie in {lb}{lo:g}, {hi:g}{rb} [{unit}], got {v!r}")
-    return v
-
-
-class Wall(str, Enum):
-    """Channel wall. ``eps`` is the sign of the wall's push along the rod's right normal."""
-
-    OUTER = "outer"
-    INNER = "inner"
-
-    @property
-    def eps(self) -> int:
-        return 1 if self is Wall.OUTER else -1
-
-
-@dataclass(frozen=True)
-class CircularChannel:
-    """The paper's circular channel (Liu & Chen 2012, Fig. 1), dimensionless (outer radius 1).
-
-    Parameters
-    ----------
-    psi : float
-        Span angle [rad], in (0, 2*pi). Use :meth:`from_degrees` to give degrees.
-    eta : float
-        Radius ratio r_i/r_o [-], in (0, 1).
-    """
-
-    psi: float
-    eta: float
-
-    def __post_init__(self) -> None:
-        psi = _check_range("psi", self.psi, 0.0, 2 * math.pi, "rad")
-        eta = _check_range("eta", self.eta, 0.0, 1.0, "dimensionless, r_i/r_o")
-        object.__setattr__(self, "psi", psi)
-        object.__setattr__(self, "eta", eta)
-
-    @classmethod
-    def from_degrees(cls, psi_deg: float, eta: float) -> CircularChannel:
-        """Build from a span angle in degrees [deg], in (0, 360)."""
-        psi_deg = _check_range("psi_deg", psi_deg, 0.0, 360.0, "deg")
-        return cls(psi=math.radians(psi_deg), eta=eta)
-
-    @property
-    def psi_deg(self) -> float:
-        return math.degrees(self.psi)
-
-    def radius(self, wall: Wall) -> float:
-        """Wall radius rho [-]: 1 for the outer wall, eta for the inner wall."""
-        return 1.0 if Wall(wall) is Wall.OUTER else self.eta
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        """Channel centre O."""
-        h = 0.5 * (1.0 + self.eta)
-        return (h * math.sin(self.psi / 2), -h * math.cos(self.psi / 2))
-
-    @property
-    def clamp_b(self) -> tuple[float, float]:
-        """Position of clamp B (eq. 13-14)."""
-        return ((1.0 + self.eta) * math.sin(self.psi / 2), 0.0)
-
-    @property
-    def s_b0(self) -> float:
-        """Length of the initial mid-radius arc, psi (1+eta)/2 [-]."""
-        return 0.5 * self.psi * (1.0 + self.eta)
-
-    @property
-    def m0(self) -> float:
-        """Moment of the initial mid-radius arc, -2/(1+eta) [-]."""
-        return -2.0 / (1.0 + self.eta)
-
-    def wall_point(self, phi: float, wall: Wall) -> tuple[float, float]:
-        """Point of ``wall`` at angular position ``phi`` [rad] (eq. 16-17)."""
-        ox, oy = self.centre
-        rho = self.radius(wall)
-        return (ox - rho * math.sin(phi), oy + rho * math.cos(phi))
 
 
 @dataclass(frozen=True)
@@ -205,3 +106,8 @@ class SolverOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ValueError(f"{name} must be an integer >= {lo} [count], got {v!r}")
+
+
+# The channel classes live in elastica_nlp.channels; the circle and the wall sides are re-exported
+# here, where they were first defined.
+from .channels import CircularChannel, Wall  # noqa: E402

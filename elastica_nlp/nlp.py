@@ -1,60 +1,47 @@
-"""Multiple-shooting equilibrium NLP in CasADi, one per (pattern, discretisation).
+"""Multiple-shooting equilibrium NLP in CasADi, one per (pattern, discretisation, channel family).
 
 The rod state (theta, x, y, M) lives on the shooting nodes of every free segment; segment
-lengths are unknowns; the channel, friction coefficients, rolling references and the
+lengths are unknowns; the channel's parameters, friction coefficients, rolling references and the
 complementarity relaxation are parameters; control mode and friction modes are set through
 variable bounds. Each problem is built once (:func:`get_problem` caches it) and re-solved
 with new parameters, bounds and a primal-dual warm start (house style points 4-6).
+
+:class:`Builder` links the segments: clamp A, the first free segment, the pattern's own unknowns
+and constraints (:meth:`elastica_nlp.patterns.Pattern.build`), the last free segment, clamp B and
+the length and friction conditions. The channel supplies the clamps, the reference length and the
+walls (:mod:`elastica_nlp.channels`).
 
 Sign conventions: ``docs/model.md``. Equation numbers: Liu & Chen (2012).
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .inputs import Discretisation, Wall
-from .patterns import Contact, Pattern
+from .channels import Channel
+from .inputs import Discretisation
+from .patterns import Pattern
 
-__all__ = ["EquilibriumProblem", "get_problem", "PARAMETERS", "OUTPUTS"]
+__all__ = ["EquilibriumProblem", "Builder", "get_problem", "COMMON_PARAMETERS", "OUTPUTS", "parameter_names"]
 
-#: Names of the parameter vector entries, in order.
-PARAMETERS = ("psi", "eta", "mu_l", "mu_B", "S_ref", "dlB_ref", "tau", "sgnQB")
+#: Names of the parameter entries after the channel's own (:attr:`Channel.parameter_names`).
+COMMON_PARAMETERS = ("mu_l", "mu_B", "S_ref", "dlB_ref", "tau", "sgnQB")
 
 #: Names of the scalar outputs evaluated from a solution (nan where not applicable).
 OUTPUTS = (
-    "M_A",
-    "Q_A",
-    "F_A",
-    "dl_A",
-    "dl_B",
-    "s_B",
-    "P_B",
-    "Q_B",
-    "s_C",
-    "theta_C",
-    "R_C",
-    "T_C",
-    "M_C",
-    "s_D",
-    "theta_D",
-    "R_D",
-    "T_D",
-    "mu",
-    "S",
-    "d_p",
-    "d_m",
-    "a_p",
-    "a_m",
-    "b_p",
-    "b_m",
-    "c_p",
-    "c_m",
-)
+    "M_A", "Q_A", "F_A", "dl_A", "dl_B", "s_B", "P_B", "Q_B",
+    "s_C", "theta_C", "R_C", "T_C", "M_C", "s_D", "theta_D", "R_D", "T_D", "mu", "S",
+    "d_p", "d_m", "a_p", "a_m", "b_p", "b_m", "c_p", "c_m",
+    "u_C", "u_D", "kappa_C", "kappa_D", "L_CD", "q_min",
+)  # fmt: skip
+
+
+def parameter_names(channel: Channel) -> tuple[str, ...]:
+    """The NLP parameter vector's entry names for ``channel``."""
+    return tuple(channel.parameter_names) + COMMON_PARAMETERS
 
 
 def _t(th):
@@ -109,139 +96,113 @@ class _Vars:
         return ca.vertcat(*[ca.vec(s) for s in self.syms])
 
 
+class Builder:
+    """Decision variables, constraints and outputs of one NLP while it is built.
+
+    Patterns and walls add to it through :meth:`eq`, :meth:`le` and ``V.add``; ``pc_vec`` are the
+    channel's parameters, ``P`` the common ones by name, ``Xs``/``Ls`` the free segments' nodes and
+    lengths, ``n1`` the internal force on the first segment, ``dl_A`` the length fed in at A.
+    """
+
+    def __init__(self, pattern: Pattern, disc: Discretisation, channel: Channel) -> None:
+        self.pattern, self.disc, self.channel = pattern, disc, channel
+        self.N = disc.nodes
+        self.V = _Vars()
+        nch = len(channel.parameter_names)
+        self.p = ca.SX.sym("p", nch + len(COMMON_PARAMETERS))
+        split = ca.vertsplit(self.p)
+        self.pc_vec = self.p[:nch] if nch else ca.SX(0, 1)
+        self.P = dict(zip(COMMON_PARAMETERS, split[nch:], strict=True))
+        self.g: list[ca.SX] = []
+        self.lbg: list[float] = []
+        self.ubg: list[float] = []
+        self.g_names: list[str] = []
+        self.interval = make_interval(disc.substeps)
+        self.out: dict = {}
+
+    def eq(self, name: str, expr) -> None:
+        self.g.append(ca.vec(expr))
+        k = expr.numel()
+        self.lbg.extend([0.0] * k)
+        self.ubg.extend([0.0] * k)
+        self.g_names.extend([name] * k)
+
+    def le(self, name: str, expr, ub) -> None:
+        # expr - ub <= 0 with a parametric right-hand side
+        self.g.append(expr - ub)
+        self.lbg.append(-ca.inf)
+        self.ubg.append(0.0)
+        self.g_names.append(name)
+
+    def shoot(self, X, n, L, name: str) -> None:
+        h = L / self.N
+        for i in range(self.N):
+            self.eq(name, X[:, i + 1] - self.interval(X[:, i], n, h))
+
+
 class EquilibriumProblem:
-    """The equilibrium NLP of one contact pattern and discretisation.
+    """The equilibrium NLP of one contact pattern, discretisation and channel family.
 
     Parameters
     ----------
     pattern : Pattern
-        Geometric contact pattern (none / point / line, and the wall).
+        Geometric contact pattern (free / point / line, and the wall).
     disc : Discretisation
         Shooting intervals per free segment and RK4 substeps per interval.
+    channel : Channel
+        Any channel of the family the problem serves (its parameters are NLP parameters).
     """
 
-    def __init__(self, pattern: Pattern, disc: Discretisation) -> None:
+    def __init__(self, pattern: Pattern, disc: Discretisation, channel: Channel) -> None:
         self.pattern = pattern
         self.disc = disc
+        self.family = channel.family()
+        self.parameter_names = parameter_names(channel)
+        b = Builder(pattern, disc, channel)
         N = disc.nodes
-        V = _Vars()
-        p = ca.SX.sym("p", len(PARAMETERS))
-        P = dict(zip(PARAMETERS, ca.vertsplit(p), strict=True))
-        psi, eta = P["psi"], P["eta"]
-        interval = make_interval(disc.substeps)
+        V = b.V
+        xA, yA, thA, xB, yB, thB = channel.clamps_sx(b.pc_vec)
 
         M_A, Q_A, F_A, dl_A = V.add("M_A"), V.add("Q_A"), V.add("F_A"), V.add("dl_A")
         b_p, b_m, c_p, c_m = V.add("b_p"), V.add("b_m"), V.add("c_p"), V.add("c_m")
-        n_seg = 1 if pattern.contact is Contact.NONE else 2
-        Ls = [V.add(f"L{k + 1}") for k in range(n_seg)]
-        Xs = [V.add(f"X{k + 1}", 4, N + 1) for k in range(n_seg)]
-
-        g: list[ca.SX] = []
-        lbg: list[float] = []
-        ubg: list[float] = []
-        self.g_names: list[str] = []
-
-        def eq(name: str, expr: ca.SX) -> None:
-            g.append(ca.vec(expr))
-            k = expr.numel()
-            lbg.extend([0.0] * k)
-            ubg.extend([0.0] * k)
-            self.g_names.extend([name] * k)
-
-        def le(name: str, expr: ca.SX, ub: ca.SX | float) -> None:
-            # expr - ub <= 0 with a parametric right-hand side
-            g.append(expr - ub)
-            lbg.append(-ca.inf)
-            ubg.append(0.0)
-            self.g_names.append(name)
-
-        def shoot(X: ca.SX, n: ca.SX, L: ca.SX, name: str) -> None:
-            h = L / N
-            for i in range(N):
-                eq(name, X[:, i + 1] - interval(X[:, i], n, h))
-
-        ox = 0.5 * (1 + eta) * ca.sin(psi / 2)
-        oy = -0.5 * (1 + eta) * ca.cos(psi / 2)
+        b.Ls = [V.add(f"L{k + 1}") for k in range(pattern.n_segments)]
+        b.Xs = [V.add(f"X{k + 1}", 4, N + 1) for k in range(pattern.n_segments)]
+        b.dl_A = dl_A
 
         # Clamp A (eq. 10-12); internal force on the first segment is -f_A (docs/model.md).
-        eq("bc_A", Xs[0][:, 0] - ca.vertcat(psi / 2, 0, 0, M_A))
-        n1 = -(F_A * _t(psi / 2) + Q_A * _nr(psi / 2))
-        shoot(Xs[0], n1, Ls[0], "ode_1")
+        b.eq("bc_A", b.Xs[0][:, 0] - ca.vertcat(thA, xA, yA, M_A))
+        b.n1 = -(F_A * _t(thA) + Q_A * _nr(thA))
+        b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")
         nan = ca.SX(np.nan)
-        out = {k: nan for k in OUTPUTS}
-        out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
-        total = Ls[0]
-        n_last = n1
-        if pattern.contact is not Contact.NONE:
-            wall = pattern.wall
-            rho = 1.0 if wall is Wall.OUTER else eta
-            eps = float(wall.eps)
-            d_p, d_m, a_p, a_m = V.add("d_p"), V.add("d_m"), V.add("a_p"), V.add("a_m")
-            XC = Xs[0][:, N]
-            thC = XC[0]
-            # Contact position on the wall (eq. 16-17, 39-40 generalised).
-            eq("contact_C", XC[1:3] - ca.vertcat(ox - rho * ca.sin(thC), oy + rho * ca.cos(thC)))
-            s_C = Ls[0]
-            S = dl_A - s_C - rho * thC  # accumulated forward slip (docs/model.md, corrected eq. 18)
-            eq("slip", S - P["S_ref"] - (d_p - d_m))
-            out.update(s_C=s_C, theta_C=thC, M_C=XC[3], S=S, d_p=d_p, d_m=d_m, a_p=a_p, a_m=a_m)
-            if pattern.contact is Contact.POINT:
-                R, T = V.add("R_C"), V.add("T_C")
-                fC = eps * R * _nr(thC) - T * _t(thC)
-                n2 = n1 - fC
-                eq("cont_C", Xs[1][:, 0] - XC)
-                eq("cone_p", a_p - (P["mu_l"] * R - T))
-                eq("cone_m", a_m - (P["mu_l"] * R + T))
-                total = total + Ls[1]
-                out.update(R_C=R, T_C=T, mu=T / R)
-            else:
-                dth, R_D, mu = V.add("dtheta_CD"), V.add("R_D"), V.add("mu")
-                eq("curv_C", XC[3] + 1 / rho)  # eq. (41)
-                Q_L = -ca.dot(n1, _nr(thC))
-                P_L = -ca.dot(n1, _t(thC))
-                R_C = -eps * Q_L  # eq. (27): shear vanishes on the contact
-                T_C = mu * R_C
-                P_CR = P_L - T_C  # eq. (28)
-                thD = thC - dth
-                P_DL = P_CR * ca.exp(-eps * mu * dth)  # capstan law, eq. (33)-(35)
-                T_D = mu * R_D
-                P_DR = P_DL - T_D  # eq. (36)
-                n2 = -P_DR * _t(thD) - eps * R_D * _nr(thD)  # eq. (37)-(38)
-                eq(
-                    "start_D",
-                    Xs[1][:, 0] - ca.vertcat(thD, ox - rho * ca.sin(thD), oy + rho * ca.cos(thD), -1 / rho),
-                )
-                eq("cone_p", a_p - (P["mu_l"] - mu))
-                eq("cone_m", a_m - (P["mu_l"] + mu))
-                total = total + rho * dth + Ls[1]
-                out.update(R_C=R_C, T_C=T_C, s_D=s_C + rho * dth, theta_D=thD, R_D=R_D, T_D=T_D, mu=mu)
-            le("compl_wall_p", d_p * a_p, P["tau"])
-            le("compl_wall_m", d_m * a_m, P["tau"])
-            shoot(Xs[1], n2, Ls[1], "ode_2")
-            n_last = n2
+        b.out = {k: nan for k in OUTPUTS}
+        b.out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
+        n_last, total = pattern.build(b)
+        if pattern.n_segments > 1:
+            b.shoot(b.Xs[1], n_last, b.Ls[1], "ode_2")
 
-        XB = Xs[-1][:, N]
-        eq("bc_B", ca.vertcat(XB[0] + psi / 2, XB[1] - (1 + eta) * ca.sin(psi / 2), XB[2]))  # eq. (13)-(15)
-        dl_B = P["dlB_ref"] + b_p - b_m
-        s_B0 = 0.5 * psi * (1 + eta)
-        eq("length", total - (s_B0 + dl_A - dl_B))
-        P_B = -ca.dot(n_last, _t(-psi / 2))
-        Q_B = ca.dot(n_last, _nr(-psi / 2))
-        eq("clamp_p", c_p - (P["mu_B"] * P["sgnQB"] * Q_B - P_B))
-        eq("clamp_m", c_m - (P["mu_B"] * P["sgnQB"] * Q_B + P_B))
-        le("compl_clamp_p", b_p * c_p, P["tau"])
-        le("compl_clamp_m", b_m * c_m, P["tau"])
-        out.update(dl_B=dl_B, s_B=s_B0 + dl_A - dl_B, P_B=P_B, Q_B=Q_B, b_p=b_p, b_m=b_m, c_p=c_p, c_m=c_m)
+        XB = b.Xs[-1][:, N]
+        b.eq("bc_B", ca.vertcat(XB[0] - thB, XB[1] - xB, XB[2] - yB))  # eq. (13)-(15)
+        dl_B = b.P["dlB_ref"] + b_p - b_m
+        s_B0 = channel.s_b0_sx(b.pc_vec)
+        b.eq("length", total - (s_B0 + dl_A - dl_B))
+        P_B = -ca.dot(n_last, _t(thB))
+        Q_B = ca.dot(n_last, _nr(thB))
+        b.eq("clamp_p", c_p - (b.P["mu_B"] * b.P["sgnQB"] * Q_B - P_B))
+        b.eq("clamp_m", c_m - (b.P["mu_B"] * b.P["sgnQB"] * Q_B + P_B))
+        b.le("compl_clamp_p", b_p * c_p, b.P["tau"])
+        b.le("compl_clamp_m", b_m * c_m, b.P["tau"])
+        b.out.update(dl_B=dl_B, s_B=s_B0 + dl_A - dl_B, P_B=P_B, Q_B=Q_B, b_p=b_p, b_m=b_m, c_p=c_p, c_m=c_m)
 
         x = V.vector()
         self.vars = V
         self.nx = V.size
-        self.np = p.numel()
-        self.lbg = np.array(lbg)
-        self.ubg = np.array(ubg)
-        self.nlp = {"x": x, "p": p, "f": ca.SX(0), "g": ca.vertcat(*g)}
+        self.np = b.p.numel()
+        self.g_names = b.g_names
+        self.lbg = np.array(b.lbg)
+        self.ubg = np.array(b.ubg)
+        self.nlp = {"x": x, "p": b.p, "f": ca.SX(0), "g": ca.vertcat(*b.g)}
         self.outputs = ca.Function(
-            "outputs", [x, p], [ca.vertcat(*[out[k] for k in OUTPUTS])], ["x", "p"], ["y"]
+            "outputs", [x, b.p], [ca.vertcat(*[b.out[k] for k in OUTPUTS])], ["x", "p"], ["y"]
         )
         self._solvers: dict[tuple, ca.Function] = {}
 
@@ -282,12 +243,15 @@ class EquilibriumProblem:
     def index(self, name: str) -> slice:
         return self.vars.slices[name]
 
+    def has(self, name: str) -> bool:
+        return name in self.vars.slices
+
     def pack(self, values: dict[str, float | np.ndarray]) -> np.ndarray:
         """Decision vector from named blocks (missing blocks are zero)."""
         x = np.zeros(self.nx)
         for name, v in values.items():
             if name in self.vars.slices:
-                # CasADi vec() is column-major: transpose the (4, N+1) node array accordingly.
+                # CasADi vec() is column-major: transpose the (rows, N+1) node arrays accordingly.
                 x[self.vars.slices[name]] = np.asarray(v, dtype=float).reshape(-1, order="F")
         return x
 
@@ -302,7 +266,15 @@ class EquilibriumProblem:
         return dict(zip(OUTPUTS, (float(v) for v in y), strict=True))
 
 
-@functools.lru_cache(maxsize=64)
-def get_problem(pattern: Pattern, disc: Discretisation) -> EquilibriumProblem:
-    """The cached :class:`EquilibriumProblem` for ``(pattern, disc)``: built once per process."""
-    return EquilibriumProblem(pattern, disc)
+_CACHE: dict[tuple, EquilibriumProblem] = {}
+
+
+def get_problem(pattern: Pattern, disc: Discretisation, channel: Channel) -> EquilibriumProblem:
+    """The cached :class:`EquilibriumProblem` for ``(pattern, disc, channel.family())``: built once per
+    process and family (e.g. every circular channel shares one problem per pattern and grid)."""
+    key = (pattern, disc, channel.family())
+    if key not in _CACHE:
+        if len(_CACHE) >= 128:  # bound the memory of a long session with many channel families
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = EquilibriumProblem(pattern, disc, channel)
+    return _CACHE[key]

@@ -125,7 +125,7 @@ def _evaluate(
     """
     contact, wall, wall_mode, clamp_mode, slip_ref, _ = case
     h = 0.5 * ch.psi
-    xb, _ = ch.clamp_b
+    xb = ch.clamp_b.x
     ox, oy = ch.centre
     v = {k: math.nan for k in VALUE_KEYS}
     v.update({k: p[k] for k in ("M_A", "Q_A", "F_A", "dl_A", "dl_B")})

@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from .channels import Channel
 from .equilibrium import Guess, Reference, StepResult, solve_equilibrium
-from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
+from .inputs import Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 
 __all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
@@ -100,7 +101,6 @@ class StepperError(RuntimeError):
         self.kind = kind
 
 
-_OTHER = {Wall.OUTER: Wall.INNER, Wall.INNER: Wall.OUTER}
 #: Ipopt statuses accepted when the independent verification also passes
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -122,7 +122,7 @@ class Stepper:
 
     def __init__(
         self,
-        channel: CircularChannel,
+        channel: Channel,
         friction: Friction,
         *,
         control: Control | str,
@@ -137,12 +137,13 @@ class Stepper:
         self.control = Control(control)
         if (
             self.control is Control.DISPLACEMENT
-            and abs(friction.mu_clamp * math.tan(channel.psi / 2) - 1.0) < 1e-9
+            and abs(friction.mu_clamp / channel.clamp_threshold - 1.0) < 1e-9
         ):
             raise ValueError(
-                f"mu_clamp = {friction.mu_clamp!r} equals cot(psi/2) for psi = {channel.psi_deg:g} deg: "
+                f"mu_clamp = {friction.mu_clamp!r} equals the clamp threshold {channel.clamp_threshold:.12g} "
+                "(the free rod's |P_B|/|Q_B|, cot(psi/2) on the circle): "
                 "the free rod is exactly at the clamp's friction limit at every load, so Delta_l_B is "
-                "not determined (degenerate); use a mu_clamp that differs from cot(psi/2) by more "
+                "not determined (degenerate); use a mu_clamp that differs from it by more "
                 "than 1e-9 [dimensionless]"
             )
         self.disc = discretisation or Discretisation()
@@ -225,30 +226,7 @@ class Stepper:
     def _events(self, r: StepResult) -> dict[str, float]:
         """Continuous event functions of ``r``'s branch; each is >= 0 while the branch holds."""
         v, ver = r.values, r.verification
-        mu_l = self.friction.mu_wall
-        e: dict[str, float] = {}
-        pat = r.pattern
-        if pat.contact is Contact.NONE:
-            e["contact_outer"] = ver.clearance_outer
-            e["contact_inner"] = ver.clearance_inner
-        else:
-            rho = self.channel.radius(pat.wall)
-            other = _OTHER[pat.wall]
-            e[f"contact_{other.value}"] = ver.clearance_outer if other is Wall.OUTER else ver.clearance_inner
-            if pat.contact is Contact.POINT:
-                e["separation"] = v["R_C"]
-                kappa = -v["M_C"]
-                e["point_to_line"] = kappa - 1 / rho if pat.wall is Wall.OUTER else 1 / rho - kappa
-                if r.wall_mode is WallMode.ROLL and mu_l > 0:
-                    e["slide_fwd"] = mu_l * v["R_C"] - v["T_C"]
-                    e["slide_bwd"] = mu_l * v["R_C"] + v["T_C"]
-            else:
-                e["line_to_point"] = v["theta_C"] - v["theta_D"]
-                e["release_C"] = v["R_C"]
-                e["release_D"] = v["R_D"]
-                if r.wall_mode is WallMode.ROLL and mu_l > 0:
-                    e["slide_fwd"] = mu_l - v["mu"]
-                    e["slide_bwd"] = mu_l + v["mu"]
+        e = r.pattern.events(v, ver, r.wall_mode, self.friction.mu_wall, self.channel)
         if r.clamp_mode is ClampMode.STICK:
             # scaled by the clamp load so that the unloaded clamp (c+- = 0 at F = 0) is no event
             # (|Q_B| itself, not the NLP's slack, whose sign of Q_B is a parameter)
@@ -487,9 +465,19 @@ class Stepper:
         v = at.values
         ref = Reference(slip=v["S"] if math.isfinite(v.get("S", math.nan)) else 0.0, dl_B=v["dl_B"])
         guess: StepResult | Guess = at
+        nxt = pat.after(kind)
+        if kind in ("contact_outer", "contact_inner") and nxt is None:
+            raise StepperError(
+                f"at input {u:.10g} the rod in '{at.label}' touches the other wall too: contact with both "
+                "walls is not modelled",
+                StepperState(at),
+                results,
+                events,
+                kind="unmodelled",
+            )
         if kind in ("contact_outer", "contact_inner"):
-            wall = Wall.OUTER if kind == "contact_outer" else Wall.INNER
-            pat, wm = Pattern.point(wall), WallMode.ROLL
+            wall = nxt.wall
+            pat, wm = nxt, WallMode.ROLL
             # the touching configuration, without the rolling condition (T = mu R = 0 there),
             # fixes the material point that touches and so the slip reference S of the new contact
             touch = self._solve(pat, WallMode.SLIDE_FWD, cm, u, ref, _touch_guess(self.channel, at, wall))
@@ -506,17 +494,15 @@ class Stepper:
                 )
             guess = touch
             ref = Reference(slip=touch.values["S"], dl_B=v["dl_B"])
-        elif kind == "separation":
-            pat, wm = Pattern.free(), None
-            guess = at.to_guess()
-        elif kind == "point_to_line":
-            pat = Pattern.line(pat.wall)
-            guess = at.to_guess()
-        elif kind == "line_to_point":
-            pat = Pattern.point(pat.wall)
+        elif nxt is not None:
+            # a change of the geometric pattern (separation, point <-> line): start from the shape
+            pat = nxt
             g = at.to_guess()
-            g.values["R_C"] = v["R_C"] + v["R_D"]
-            g.values["T_C"] = v["T_C"] + v["T_D"]
+            if kind == "line_to_point":
+                g.values["R_C"] = v["R_C"] + v["R_D"]
+                g.values["T_C"] = v["T_C"] + v["T_D"]
+            if nxt.contact is Contact.NONE:
+                wm = None
             guess = g
         elif kind == "slide_fwd":
             wm = WallMode.SLIDE_FWD
@@ -615,22 +601,15 @@ class _BranchLost(Exception):
         self.u, self.r = u, r
 
 
-def _touch_guess(channel: CircularChannel, free: StepResult, wall: Wall) -> Guess:
+def _touch_guess(channel: Channel, free: StepResult, wall: Wall) -> Guess:
     """Guess for a point contact at first touch: the free shape, contact at its closest approach."""
     sh = free.shape
-    ox, oy = channel.centre
-    d = np.hypot(sh.x - ox, sh.y - oy)
-    k = int(np.argmax(d)) if wall is Wall.OUTER else int(np.argmin(d))
-    # refine on the fine grid with a parabola through the neighbours
-    s_c = float(sh.s[k])
-    if 0 < k < len(sh.s) - 1:
-        s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
-        den = d3[0] - 2 * d3[1] + d3[2]
-        if den != 0:
-            s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
-    th_c = float(sh(np.array([s_c]))[0, 0])
-    rho = channel.radius(wall)
+    s_c = channel.touch_point(sh, wall)
+    st = sh(np.array([s_c]))
+    th_c = float(st[0, 0])
+    w = channel.wall(wall)
+    u_c = th_c if w.tangent_parametrised else float(channel.project(st[1, 0], st[2, 0], wall)[0][0])
     vals = dict(free.values)
-    vals.update(s_C=s_c, theta_C=th_c, R_C=0.0, T_C=0.0, mu=0.0)
-    vals["S"] = vals["dl_A"] - s_c - rho * th_c
+    vals.update(s_C=s_c, theta_C=th_c, u_C=u_c, R_C=0.0, T_C=0.0, mu=0.0)
+    vals["S"] = vals["dl_A"] - s_c + float(w.arc(np.array([u_c]), channel.p)[0])
     return Guess(vals, sh)

@@ -2,8 +2,12 @@
 
 The rod is re-integrated from clamp A with ``scipy.integrate.solve_ivp`` (DOP853, tight
 tolerances) using only the scalar unknowns of the solution (M_A, Q_A, F_A, contact forces,
-lengths); the internal forces are rebuilt here in numpy, not taken from the CasADi graph.
-From that independent shape we measure the boundary and contact residuals, the difference
+lengths); the internal forces are rebuilt here in numpy, not taken from the CasADi graph. On a
+line contact the equations along the wall are integrated (du/ds, theta' = kappa_w and
+dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w', DESIGN.md "General walls") with the
+normal load q = -sw (kappa_w'' + P kappa_w) checked at every point, for every wall, the circle
+included: the capstan closed form of the NLP is never re-typed here, so an error in it cannot
+pass. From that independent shape we measure the boundary and contact residuals, the difference
 from the NLP's shooting nodes (the discretisation error), the friction-cone margins, the
 complementarity of slip and friction, and the clearance to both walls along the whole rod.
 """
@@ -17,7 +21,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from .inputs import CircularChannel, Friction, Wall
+from .channels import Channel
+from .inputs import Friction, Wall
 from .patterns import ClampMode, Contact, Pattern, WallMode
 
 __all__ = ["Shape", "Verification", "reintegrate", "verify"]
@@ -67,16 +72,27 @@ class _Chain:
     end_state: np.ndarray
     n_last: np.ndarray
     at_C: np.ndarray | None
-    sols: list  # (s0, s1, dense solution or None for an arc)
+    sols: list  # (s0, s1, dense solution or None for a contact segment, force)
+    contact: dict = field(default_factory=dict)  # line contact: integrated end values and q_min
 
 
-def reintegrate(
-    channel: CircularChannel, pattern: Pattern, v: dict[str, float], *, points: int = 121
-) -> _Chain:
+def _contact_rhs(wall, p, mu: float, sw: float):
+    """Right-hand side of the line-contact equations in z = (u, theta, P) along the arc length."""
+    direction = -1.0 if wall.tangent_parametrised else 1.0  # the circle's parameter decreases
+
+    def rhs(_s: float, z: np.ndarray) -> np.ndarray:
+        g = wall.geometry(np.array([z[0]]), p)
+        k, dk, ddk, sp = float(g.kappa[0]), float(g.dkappa[0]), float(g.ddkappa[0]), float(g.speed[0])
+        return np.array([direction / sp, k, mu * sw * (ddk + z[2] * k) + k * dk])
+
+    return rhs
+
+
+def reintegrate(channel: Channel, pattern: Pattern, v: dict[str, float], *, points: int = 121) -> _Chain:
     """Integrate eq. (6)-(9) from A using the scalar unknowns in ``v`` only."""
-    psi = channel.psi
-    n = -(v["F_A"] * _t(psi / 2) + v["Q_A"] * _nr(psi / 2))
-    z0 = np.array([psi / 2, 0.0, 0.0, v["M_A"]])
+    a = channel.clamp_a
+    n = -(v["F_A"] * _t(a.theta) + v["Q_A"] * _nr(a.theta))
+    z0 = np.array([a.theta, a.x, a.y, v["M_A"]])
     pieces: list[np.ndarray] = []
     svals: list[np.ndarray] = []
     sols = []
@@ -98,12 +114,12 @@ def reintegrate(
         return sol.y[:, -1]
 
     at_C = None
+    contact: dict = {}
     if pattern.contact is Contact.NONE:
         z = run(z0, 0.0, v["s_B"], n)
     else:
-        wall = pattern.wall
-        rho = channel.radius(wall)
-        eps = wall.eps
+        wall = channel.wall(pattern.wall)
+        eps = pattern.wall.eps
         zC = run(z0, 0.0, v["s_C"], n)
         at_C = zC
         thC = zC[0]
@@ -112,35 +128,58 @@ def reintegrate(
             n = n - fC
             z = run(zC, v["s_C"], v["s_B"], n)
         else:
-            thD, mu = v["theta_D"], v["mu"]
-            P_L = -float(n @ _t(thC))
-            Q_L = -float(n @ _nr(thC))
-            R_C = -eps * Q_L
-            P_CR = P_L - mu * R_C
-            P_DL = P_CR * math.exp(-eps * mu * (thC - thD))
-            P_DR = P_DL - mu * v["R_D"]
-            n = -P_DR * _t(thD) - eps * v["R_D"] * _nr(thD)
-            s_D = v["s_C"] + rho * (thC - thD)
-            # the arc C-D lies on the wall (eq. 39-43): sample it analytically
-            if s_D > v["s_C"]:
-                grid = np.linspace(v["s_C"], s_D, points)
-                th = thC - (grid - v["s_C"]) / rho
-                ox, oy = channel.centre
-                svals.append(grid)
-                pieces.append(
-                    np.stack([th, ox - rho * np.sin(th), oy + rho * np.cos(th), np.full_like(th, -1 / rho)])
-                )
-                sols.append((v["s_C"], s_D, None, None))
-            ox, oy = channel.centre
-            zD = np.array([thD, ox - rho * math.sin(thD), oy + rho * math.cos(thD), -1.0 / rho])
-            z = run(zD, s_D, v["s_B"], n)
+            z, n, contact = _line_contact(channel, wall, eps, v, zC, n, points, svals, pieces, sols)
+            z = run(z, v["s_D"], v["s_B"], n)
     if pieces:
         s = np.concatenate(svals)
         st = np.concatenate(pieces, axis=1)
     else:
         s = np.array([0.0])
         st = z0[:, None]
-    return _Chain(Shape(s, *st), np.asarray(z), n, at_C, sols)
+    return _Chain(Shape(s, *st), np.asarray(z), n, at_C, sols, contact)
+
+
+def _line_contact(channel, wall, sw, v, zC, n, points, svals, pieces, sols):
+    """Integrate the contact segment C-D along the wall; return the rod state at D, the force beyond
+    D and the integrated end values (u_D, theta_D, q_min)."""
+    p = channel.p
+    mu, u_C, thC = v["mu"], v["u_C"], zC[0]
+    gC = wall.geometry(np.array([u_C]), p)
+    P_L = -float(n @ _t(thC))
+    Q_L = -float(n @ _nr(thC))
+    R_C = sw * (-float(gC.dkappa[0]) - Q_L)  # the shear jumps to -kappa_w'(C)
+    P_CR = P_L - mu * R_C
+    length = v["s_D"] - v["s_C"]
+    z0 = np.array([u_C, thC, P_CR])
+    # a contact of negative length is the analytic continuation the event search needs just past
+    # line -> point (inadmissible, reported by the contact_length margin): integrate backwards then
+    if length != 0:
+        sol = solve_ivp(
+            _contact_rhs(wall, p, mu, sw), (0.0, length), z0, method="DOP853", rtol=_RTOL, atol=_ATOL,
+            dense_output=True,
+        )  # fmt: skip
+        if sol.status < 0 or sol.sol is None:
+            raise _IntegrationFailed(f"line contact: {sol.message}")
+        zD = sol.y[:, -1]
+        grid = np.linspace(0.0, length, points)
+        zz = sol.sol(grid)
+    else:
+        zD = z0
+        grid = np.array([0.0])
+        zz = z0[:, None]
+    g = wall.geometry(zz[0], p)
+    q = -sw * (g.ddkappa + zz[2] * g.kappa)
+    if length > 0:
+        svals.append(v["s_C"] + grid)
+        pieces.append(np.stack([zz[1], g.x, g.y, g.kappa]))
+        sols.append((v["s_C"], v["s_D"], None, None))
+    gD = wall.geometry(np.array([zD[0]]), p)
+    u_D, thD, P_DL = float(zD[0]), float(zD[1]), float(zD[2])
+    P_DR = P_DL - mu * v["R_D"]
+    Q_DR = -float(gD.dkappa[0]) + sw * v["R_D"]
+    n = -P_DR * _t(thD) - Q_DR * _nr(thD)
+    state_D = np.array([thD, float(gD.x[0]), float(gD.y[0]), float(gD.kappa[0])])
+    return state_D, n, {"u_D": u_D, "theta_D": thD, "q_min": float(np.min(q)), "R_C": R_C}
 
 
 @dataclass
@@ -188,7 +227,7 @@ class Verification:
 
 
 def verify(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     pattern: Pattern,
     v: dict[str, float],
@@ -204,13 +243,12 @@ def verify(
 
     ``nodes`` maps a segment name to (s positions, states (4, k)) of the NLP's shooting nodes.
     """
-    psi, eta = channel.psi, channel.eta
     ver = Verification(tol=tol)
     needed = ["M_A", "Q_A", "F_A", "s_B", "dl_A", "dl_B", "P_B", "Q_B"]
     if pattern.contact is not Contact.NONE:
-        needed += ["s_C", "theta_C", "R_C", "T_C", "S"]
+        needed += ["s_C", "theta_C", "R_C", "T_C", "S", "u_C"]
     if pattern.contact is Contact.LINE:
-        needed += ["theta_D", "R_D", "mu"]
+        needed += ["theta_D", "R_D", "mu", "s_D", "u_D"]
     bad = [k for k in needed if not math.isfinite(v.get(k, math.nan))]
     empty = Shape(*(np.array([np.nan]) for _ in range(5)))
     if bad:
@@ -222,22 +260,18 @@ def verify(
         ver.problems.append(f"re-integration failed: {exc}")
         return ver, empty
     r = ver.residuals
-    zB = ch.end_state
-    r["bc_B_theta"] = abs(zB[0] + psi / 2)
-    r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
-    r["bc_B_y"] = abs(zB[2])
-    ox, oy = channel.centre
+    cb = channel.clamp_b
+    _boundary_B(r, ch.end_state, cb)
     if pattern.contact is not Contact.NONE:
-        rho = channel.radius(pattern.wall)
-        zC = ch.at_C
-        r["contact_C"] = math.hypot(
-            zC[1] - (ox - rho * math.sin(zC[0])), zC[2] - (oy + rho * math.cos(zC[0]))
-        )
-        r["theta_C"] = abs(zC[0] - v["theta_C"])
-        if pattern.contact is Contact.LINE:
-            r["curvature_C"] = abs(zC[3] + 1 / rho)
-    s_B0 = 0.5 * psi * (1 + eta)
-    r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
+        _contact_C(r, channel, pattern, v, ch.at_C)
+    if pattern.contact is Contact.LINE:
+        # the integrated contact must end where the NLP's does (the capstan law, or the general
+        # equations, of the NLP against an independent integration)
+        r["line_end_u"] = abs(ch.contact["u_D"] - v["u_D"])
+        r["line_end_theta"] = abs(ch.contact["theta_D"] - v["theta_D"])
+        r["line_R_C"] = abs(ch.contact["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
+    r["length"] = abs(v["s_B"] - (channel.s_b0 + v["dl_A"] - v["dl_B"]))
+    n_last = ch.n_last
     if nodes:
         # segment k of the NLP is the k-th integrated (free) piece of the re-integration
         dense = [(sol, n) for (_a, _b, sol, n) in ch.sols if sol is not None]
@@ -252,30 +286,40 @@ def verify(
             # Under large tension the one-pass re-integration from A amplifies round-off like
             # exp(sqrt(|F|) s) (the reason for multiple shooting). Judge the ODE instead by the
             # defect of every shooting interval, integrated independently from its own node, and
-            # the boundary and contact conditions on the node trajectory so verified.
+            # the boundary and contact conditions on the node trajectory so verified; the forces
+            # beyond a contact are rebuilt from the node trajectory too (not from the one pass).
             segs = list(nodes.values())
+            first = segs[0][1]
+            zC = first[:, -1]
+            n_first = -(v["F_A"] * _t(channel.clamp_a.theta) + v["Q_A"] * _nr(channel.clamp_a.theta))
+            forces = [n_first]
+            if pattern.contact is Contact.POINT:
+                eps = pattern.wall.eps
+                forces.append(n_first - (eps * v["R_C"] * _nr(zC[0]) - v["T_C"] * _t(zC[0])))
+            elif pattern.contact is Contact.LINE:
+                try:
+                    _, n_after, cont = _line_contact(
+                        channel, channel.wall(pattern.wall), pattern.wall.eps, v, zC, n_first, 3, [], [], []
+                    )
+                except _IntegrationFailed as exc:
+                    ver.problems.append(f"re-integration failed: {exc}")
+                    return ver, empty
+                forces.append(n_after)
+                r["line_end_u"] = abs(cont["u_D"] - v["u_D"])
+                r["line_end_theta"] = abs(cont["theta_D"] - v["theta_D"])
+                r["line_R_C"] = abs(cont["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
+                ch.contact.update(q_min=cont["q_min"])
             r["ode_defect"] = max(
-                _interval_defect(s_nodes, X, dense[k][1])
-                for k, (s_nodes, X) in enumerate(segs)
-                if k < len(dense)
+                _interval_defect(s_nodes, X, forces[k]) for k, (s_nodes, X) in enumerate(segs)
             )
-            zB = segs[-1][1][:, -1]
-            r["bc_B_theta"] = abs(zB[0] + psi / 2)
-            r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
-            r["bc_B_y"] = abs(zB[2])
+            n_last = forces[-1]
+            _boundary_B(r, segs[-1][1][:, -1], cb)
             if pattern.contact is not Contact.NONE:
-                rho = channel.radius(pattern.wall)
-                zC = segs[0][1][:, -1]
-                r["contact_C"] = math.hypot(
-                    zC[1] - (ox - rho * math.sin(zC[0])), zC[2] - (oy + rho * math.cos(zC[0]))
-                )
-                r["theta_C"] = abs(zC[0] - v["theta_C"])
-                if pattern.contact is Contact.LINE:
-                    r["curvature_C"] = abs(zC[3] + 1 / rho)
+                _contact_C(r, channel, pattern, v, zC)
 
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
-    P_B = -float(ch.n_last @ _t(-psi / 2))
-    Q_B = float(ch.n_last @ _nr(-psi / 2))
+    P_B = -float(n_last @ _t(cb.theta))
+    Q_B = float(n_last @ _nr(cb.theta))
     # forces relative to their size above 1 (large pushes carry proportionally larger errors)
     r["P_B"] = abs(P_B - v["P_B"]) / max(1.0, abs(P_B))
     r["Q_B"] = abs(Q_B - v["Q_B"]) / max(1.0, abs(Q_B))
@@ -296,16 +340,17 @@ def verify(
             ver.violations.append(f"clamp B slips against its friction force (Delta(Delta_l_B) = {ddlB:.3g})")
 
     if pattern.contact is not Contact.NONE:
-        rho = channel.radius(pattern.wall)
+        wall = channel.wall(pattern.wall)
+        sw = pattern.wall.eps
         mu_l = friction.mu_wall
+        g = wall.geometry(np.array([v["u_C"]]), channel.p)
         if pattern.contact is Contact.POINT:
             R, T = v["R_C"], v["T_C"]
             forces = {"R_C": R}
             ver.margins["wall_cone"] = mu_l * R - abs(T)
             ratio_err = lambda sgn: abs(T - sgn * mu_l * R)  # noqa: E731
-            # the rod's curvature at C must not be below the outer wall's / above the inner wall's
-            kappa = -v["M_C"]
-            curv = kappa - 1 / rho if pattern.wall is Wall.OUTER else 1 / rho - kappa
+            # the rod must curve at least as much as the wall at C: sw (kappa_w - M_C) >= 0
+            curv = sw * (float(g.kappa[0]) - v["M_C"])
             ver.margins["curvature_C"] = curv
             if curv < -tol:
                 ver.violations.append(
@@ -316,15 +361,21 @@ def verify(
             forces = {"R_C": v["R_C"], "R_D": v["R_D"]}
             ver.margins["wall_cone"] = mu_l - abs(mu)
             ratio_err = lambda sgn: abs(mu - sgn * mu_l)  # noqa: E731
-            length = rho * (v["theta_C"] - v["theta_D"])
+            length = v["s_D"] - v["s_C"]
             ver.margins["contact_length"] = length
             if length < -tol:
                 ver.violations.append(f"line contact of negative length {length:.3g}")
+            q_min = ch.contact.get("q_min", math.nan)
+            ver.margins["normal_load"] = q_min
+            if q_min < -tol:
+                ver.violations.append(
+                    f"the wall pulls on the rod inside the line contact: normal load q = {q_min:.3g} < 0"
+                )
         for name, f in forces.items():
             ver.margins[f"normal_{name}"] = f
             if f < -tol:
                 ver.violations.append(f"wall pulls on the rod: {name} = {f:.3g} < 0 (separation)")
-        S = v["dl_A"] - v["s_C"] - rho * v["theta_C"]
+        S = v["dl_A"] - v["s_C"] + float(wall.arc(np.array([v["u_C"]]), channel.p)[0])
         r["slip_def"] = abs(S - v["S"])
         dS = S - slip_ref
         if wall_mode is WallMode.ROLL:
@@ -374,21 +425,19 @@ def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float
     return float(np.max(np.abs(sol.y[:, -1].reshape(4, m) - X[:, 1:])))
 
 
-def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
+def _clearances(ch: _Chain, channel: Channel) -> tuple[float, float]:
     """Minimum clearance to the outer and inner wall, refined on the dense solution."""
-    ox, oy = channel.centre
     sh = ch.shape
-    dist = np.hypot(sh.x - ox, sh.y - oy)
-    out = [float(np.min(1.0 - dist)), float(np.min(dist - channel.eta))]
+    sides = (Wall.OUTER, Wall.INNER)
+    out = [float(np.min(channel.clearance(sh.x, sh.y, w))) for w in sides]
     for s0, s1, sol, _n in ch.sols:
         if sol is None:
             continue
-        for k, sign in ((0, -1.0), (1, 1.0)):
-            # clearance(s) = 1 - |r - O| (outer) or |r - O| - eta (inner)
-            def f(sv: float, sign: float = sign, sol=sol) -> float:
+        for k, w in enumerate(sides):
+
+            def f(sv: float, w=w, sol=sol) -> float:
                 z = sol(sv)
-                d = math.hypot(z[1] - ox, z[2] - oy)
-                return (1.0 - d) if sign < 0 else (d - channel.eta)
+                return float(channel.clearance(z[1], z[2], w))
 
             grid = np.linspace(s0, s1, 41)
             vals = [f(g) for g in grid]
@@ -400,3 +449,28 @@ def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
             else:
                 out[k] = min(out[k], vals[j])
     return out[0], out[1]
+
+
+def _boundary_B(r: dict, zB: np.ndarray, cb) -> None:
+    """Residuals of the clamp-B conditions (eq. 13-15) for the rod's end state ``zB``."""
+    r["bc_B_theta"] = abs(zB[0] - cb.theta)
+    r["bc_B_x"] = abs(zB[1] - cb.x)
+    r["bc_B_y"] = abs(zB[2] - cb.y)
+
+
+def _contact_C(r: dict, channel: Channel, pattern: Pattern, v: dict, zC: np.ndarray) -> None:
+    """Residuals of the contact at C for the rod's state ``zC`` there: on the wall, tangent to it,
+    at the NLP's angle, and (line contact) with the wall's curvature."""
+    wall = channel.wall(pattern.wall)
+    u = zC[0] if wall.tangent_parametrised else v["u_C"]
+    wx, wy = channel.wall_point(u, pattern.wall)
+    r["contact_C"] = math.hypot(zC[1] - wx, zC[2] - wy)
+    g = wall.geometry(np.array([u]), channel.p)
+    if not wall.tangent_parametrised:
+        # tangency: the rod's direction is the wall's (sin of the angle between them, and the right branch)
+        cross = math.cos(zC[0]) * float(g.ty[0]) - math.sin(zC[0]) * float(g.tx[0])
+        dot = math.cos(zC[0]) * float(g.tx[0]) + math.sin(zC[0]) * float(g.ty[0])
+        r["tangent_C"] = abs(cross) if dot > 0 else 2.0
+    r["theta_C"] = abs(zC[0] - v["theta_C"])
+    if pattern.contact is Contact.LINE:
+        r["curvature_C"] = abs(zC[3] - float(g.kappa[0]))

@@ -1,10 +1,20 @@
 """The paper's circle is bit-identical through the channel refactor (issue 8).
 
 Compares the current code with ``tests/data/circle_guard.json``, recorded by
-``tests/make_circle_guard.py`` before the refactor: every pattern's constraint vector, Jacobian and
-outputs at fixed points (so the NLP graphs compute the same floats), and the rows and events of three
-short paths, by exact equality. A difference here is either a defect of the refactor or a named fix
-(then re-record and say so in the commit).
+``tests/make_circle_guard.py`` before the refactor (commit c6211e7): every pattern's constraint
+vector, Jacobian and outputs at fixed points (so the NLP graphs compute the same floats), and the
+rows and events of three short paths. A difference here is either a defect of the refactor or a
+named change:
+
+* **The verification of a line contact integrates the equations along the wall** (issue 8 item 3:
+  an error in the NLP's capstan closed form must not pass the checks) instead of re-typing that
+  closed form. Its residuals (``max_residual``) and the shape it returns differ from before by
+  ~1e-13 on line-contact states. The shape is the guess of the point contact after a line -> point
+  transition, so from the first ``line_to_point`` event on a path the solves start 1e-13 apart and
+  the located events may move within the event tolerance (1e-10 in the input, observed 6.7e-10
+  across two Brent searches); forces then differ by up to 1e-7 where the path is stiff (the clamp
+  at its limit). Up to that event every row is compared bit for bit; after it, inputs to 1e-8 and
+  values to 1e-6 (relative above 1); the event kinds, patterns and modes always exactly.
 """
 
 from __future__ import annotations
@@ -36,12 +46,27 @@ def paths_now() -> dict:
     return guard.path_records()
 
 
+def _close(a, b, tol: float) -> bool:
+    if a is None or b is None:
+        return a is b
+    return abs(a - b) <= tol * max(1.0, abs(b))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(DATA["paths"]))
 def test_small_runs_identical(name: str, paths_now: dict) -> None:
     now, then = paths_now[name], DATA["paths"][name]
-    assert now["events"] == then["events"]
+    assert [e[0] for e in now["events"]] == [e[0] for e in then["events"]]
     assert now["text"] == then["text"]
+    events = then["text"]["event"]
+    exact_until = events.index("line_to_point") if "line_to_point" in events else len(events)
     for k, col in then["numeric"].items():  # NaN (not applicable) is recorded as None
-        bad = [i for i, (a, b) in enumerate(zip(now["numeric"][k], col, strict=True)) if a != b]
-        assert not bad, f"{name}: column {k} differs at rows {bad}"
+        new = now["numeric"][k]
+        if k == "max_residual":  # a different (independent) verification of line contacts
+            assert all(v is not None and v <= 1e-6 for v in new)
+            continue
+        bad = [i for i in range(exact_until) if new[i] != col[i]]
+        assert not bad, f"{name}: column {k} differs at rows {bad} (before any line -> point transition)"
+        tol = 1e-8 if k == "input" else 1e-6
+        bad = [i for i in range(exact_until, len(col)) if not _close(new[i], col[i], tol)]
+        assert not bad, f"{name}: column {k} differs by more than {tol:g} at rows {bad}"

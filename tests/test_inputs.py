@@ -54,7 +54,8 @@ def test_channel_good(paper_channel: CircularChannel) -> None:
     assert paper_channel.radius(Wall.OUTER) == 1.0
     assert paper_channel.radius(Wall.INNER) == 0.8
     # eq. (13): clamp B at ((1+eta) sin(psi/2), 0); initial arc length psi (1+eta)/2
-    assert paper_channel.clamp_b == pytest.approx((1.8 * math.sin(5 * math.pi / 12), 0.0), rel=1e-15)
+    # (the pose of B also carries its tangent angle -psi/2, eq. 15)
+    assert paper_channel.clamp_b == pytest.approx((1.8 * math.sin(5 * math.pi / 12), 0.0, -5 * math.pi / 12), rel=1e-15)
     assert paper_channel.s_b0 == pytest.approx(0.9 * 5 * math.pi / 6, rel=1e-15)
 
 

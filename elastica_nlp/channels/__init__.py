@@ -18,7 +18,7 @@ import sys
 from .base import Channel, ChannelError, ClampPose, channel_from_dict
 from .circular import CircularChannel
 from .curves import CentrelineChannel, CurveChannel, EllipticChannel, ParametricChannel
-from .walls import ArcWall, CurveWall, WallCurve, WallGeometry
+from .walls import ArcWall, CurveWall, Wall, WallCurve, WallGeometry
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -36,6 +36,7 @@ __all__ = [
     "CurveWall",
     "EllipticChannel",
     "ParametricChannel",
+    "Wall",
     "WallCurve",
     "WallGeometry",
     "channel_from_dict",

@@ -20,15 +20,13 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Hashable
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import casadi as ca
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..inputs import Wall
-from .walls import WallCurve, WallGeometry, side_normal
+from .walls import Wall, WallCurve, WallGeometry, side_normal
 
 __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
 
@@ -55,8 +53,7 @@ def channel_from_dict(d: dict) -> Channel:
     return _REGISTRY[kind].from_dict(d)
 
 
-@dataclass(frozen=True)
-class ClampPose:
+class ClampPose(NamedTuple):
     """Position [-] and tangent angle [rad] of a clamp (the rod's direction of travel through it)."""
 
     x: float
@@ -188,9 +185,38 @@ class Channel(ABC):
         gap = np.sum((q - g.point) * side_normal(g, side), axis=0)
         return u, gap
 
-    def clearance(self, x, y, side: Wall) -> np.ndarray:
-        """Signed distance of points (x, y) from ``side`` into the channel [-] (< 0: penetration)."""
-        return self.project(x, y, side)[1]
+    def clearance(self, x, y, side: Wall):
+        """Signed distance of points (x, y) from ``side`` into the channel [-] (< 0: penetration);
+        a float for scalar input."""
+        gap = self.project(x, y, side)[1]
+        return float(gap[0]) if np.ndim(x) == 0 else gap
+
+    def wall_point(self, u: float, side: Wall) -> tuple[float, float]:
+        """Position of ``side`` at wall parameter ``u``."""
+        g = self.wall(side).geometry(np.array([u]), self.p)
+        return float(g.x[0]), float(g.y[0])
+
+    def closest_approach(self, shape, side: Wall, s_B: float) -> tuple[float, float]:
+        """(s, u): the point of a rod ``shape`` (callable s -> state) closest to ``side`` on 401
+        samples of [0, s_B], and the wall parameter there (a guess for a new contact)."""
+        s = np.linspace(0.0, s_B, 401)
+        st = np.asarray(shape(s))
+        k = int(np.argmin(self.clearance(st[1], st[2], side)))
+        u, _ = self.project(st[1, k], st[2, k], side)
+        return float(s[k]), float(u[0])
+
+    def touch_point(self, sh, side: Wall) -> float:
+        """Arc length where a rod on its fine grid ``sh`` (a Shape) comes closest to ``side``,
+        refined by a parabola through the neighbouring samples."""
+        d = np.asarray(self.clearance(sh.x, sh.y, side))
+        k = int(np.argmin(d))
+        s_c = float(sh.s[k])
+        if 0 < k < len(sh.s) - 1:
+            s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
+            den = d3[0] - 2 * d3[1] + d3[2]
+            if den != 0:
+                s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
+        return s_c
 
     def _tree(self, side: Wall):
         cache = self.__dict__.setdefault("_trees", {})

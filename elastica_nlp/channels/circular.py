@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..inputs import Wall, _check_range
+from ..validation import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
-from .walls import ArcWall
+from .walls import ArcWall, Wall
 
 __all__ = ["CircularChannel"]
 
@@ -162,11 +162,37 @@ class CircularChannel(Channel):
         phi = np.arctan2(-(x - ox), y - oy)
         return phi, self.clearance(x, y, side)
 
-    def clearance(self, x, y, side: Wall) -> np.ndarray:
+    def clearance(self, x, y, side: Wall):
         """1 - |r - O| (outer wall) or |r - O| - eta (inner wall)."""
         ox, oy = self.centre
-        d = np.hypot(np.asarray(x, float) - ox, np.asarray(y, float) - oy)
+        if np.ndim(x) == 0:
+            d = math.hypot(float(x) - ox, float(y) - oy)
+        else:
+            d = np.hypot(np.asarray(x, float) - ox, np.asarray(y, float) - oy)
         return (1.0 - d) if Wall(side) is Wall.OUTER else (d - self.eta)
+
+    def closest_approach(self, shape, side: Wall, s_B: float) -> tuple[float, float]:
+        """Farthest from O (outer wall) or nearest (inner) of 401 samples; the wall parameter is the
+        rod's tangent angle there."""
+        ox, oy = self.centre
+        s = np.linspace(0.0, s_B, 401)
+        st = np.asarray(shape(s))
+        d = np.hypot(st[1] - ox, st[2] - oy)
+        k = int(np.argmax(d)) if Wall(side) is Wall.OUTER else int(np.argmin(d))
+        return float(s[k]), float(st[0, k])
+
+    def touch_point(self, sh, side: Wall) -> float:
+        """Distance from O on the fine grid, refined by a parabola through the neighbours."""
+        ox, oy = self.centre
+        d = np.hypot(sh.x - ox, sh.y - oy)
+        k = int(np.argmax(d)) if Wall(side) is Wall.OUTER else int(np.argmin(d))
+        s_c = float(sh.s[k])
+        if 0 < k < len(sh.s) - 1:
+            s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
+            den = d3[0] - 2 * d3[1] + d3[2]
+            if den != 0:
+                s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
+        return s_c
 
     def check(self) -> None:
         """The circle is valid by construction (psi and eta checked in ``__post_init__``)."""

@@ -14,9 +14,10 @@ from collections.abc import Callable, Hashable, Sequence
 import casadi as ca
 import numpy as np
 
-from ..inputs import Wall, _check_range, check_finite
+from ..validation import check_finite
+from ..validation import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
-from .walls import CurveWall
+from .walls import CurveWall, Wall
 
 __all__ = ["CurveChannel", "EllipticChannel", "CentrelineChannel", "ParametricChannel"]
 

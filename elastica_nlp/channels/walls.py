@@ -22,13 +22,33 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import Enum
 
 import casadi as ca
 import numpy as np
 
-from ..inputs import Wall
+__all__ = [
+    "Wall",
+    "WallGeometry",
+    "WallCurve",
+    "CurveWall",
+    "ArcWall",
+    "GL_NODES",
+    "side_normal",
+    "unwrap_to",
+]
 
-__all__ = ["WallGeometry", "WallCurve", "CurveWall", "ArcWall", "GL_NODES", "side_normal", "unwrap_to"]
+
+class Wall(str, Enum):
+    """Channel wall. ``eps`` is the sign of the wall's push along the rod's right normal."""
+
+    OUTER = "outer"
+    INNER = "inner"
+
+    @property
+    def eps(self) -> int:
+        return 1 if self is Wall.OUTER else -1
+
 
 #: Gauss-Legendre nodes of the wall arc-length quadrature (exponentially accurate for analytic walls).
 GL_NODES = 24
@@ -95,6 +115,33 @@ class WallCurve(ABC):
     def sample(self, p, n: int = 801) -> WallGeometry:
         """The wall on ``n`` parameter values spanning its range."""
         return self.geometry(np.linspace(*self.u_range_for(p), n), p)
+
+    # -- a line contact on this wall (used by elastica_nlp.patterns.LineContact) ------------------
+    @abstractmethod
+    def line_unknowns(self, b) -> dict:
+        """Add the unknowns that describe the contact segment C-D to the NLP builder ``b``."""
+
+    @abstractmethod
+    def line_law(self, b, seg: dict, *, sw: float, n1, thC, u_C, W_C: dict, mu, R_D) -> dict:
+        """The contact segment from C to D (docs/model.md, "Line contact on a general wall").
+
+        ``n1`` is the internal force before C, ``mu`` the friction ratio over the contact, ``R_D``
+        the concentrated normal force at D. Returns SX expressions: R_C, T_C, T_D, theta_D, u_D,
+        kappa_D, the contact length, the smallest normal load q_min, the force ``n2`` beyond D and
+        ``start_D``, the rod state (theta, x, y, M) at D.
+        """
+
+    @abstractmethod
+    def seed_line(self, v: dict, shape, channel) -> dict:
+        """Fill the line-contact unknowns a guess lacks (a short contact after a point contact)."""
+
+    @abstractmethod
+    def line_guess(self, v: dict, shape, channel, nodes: int) -> dict:
+        """Decision-vector blocks of :meth:`line_unknowns` from seeded values ``v``."""
+
+    @abstractmethod
+    def line_extent(self, v: dict) -> float:
+        """Extent of a line contact in the solution values ``v`` (>= 0; 0 where it becomes a point)."""
 
 
 class CurveWall(WallCurve):
@@ -189,6 +236,95 @@ class CurveWall(WallCurve):
         vals = [np.asarray(o).reshape(shape) for o in out]
         return WallGeometry(u, *vals)
 
+    # -- line contact: the equations along the contact, integrated (multiple shooting) ---------------
+    def line_unknowns(self, b) -> dict:
+        L = b.V.add("L_CD")
+        Z = b.V.add("Z_CD", 3, b.N + 1)
+        return {"L": L, "Z": Z}
+
+    def line_law(self, b, seg: dict, *, sw: float, n1, thC, u_C, W_C: dict, mu, R_D) -> dict:
+        # Along the contact (s from C): du/ds = 1/|r'|, theta' = kappa_w, and from n' = -f with
+        # M = kappa_w, Q = -kappa_w': q = -sw (kappa_w'' + P kappa_w) and
+        # dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w' (DESIGN.md "General walls").
+        L, Z = seg["L"], seg["Z"]
+        N = b.N
+        Q_L = -ca.dot(n1, _nr(thC))
+        P_L = -ca.dot(n1, _t(thC))
+        R_C = sw * (-W_C["dkappa"] - Q_L)  # the shear jumps from Q_L to -kappa_w'(C)
+        T_C = mu * R_C
+        P_CR = P_L - T_C
+        b.eq("line_C", Z[:, 0] - ca.vertcat(u_C, thC, P_CR))
+        step = self._contact_interval(b.disc.substeps)
+        for i in range(N):
+            b.eq("ode_CD", Z[:, i + 1] - step(Z[:, i], b.pc_vec, mu, sw, L / N))
+        u_D, thD, P_DL = Z[0, N], Z[1, N], Z[2, N]
+        WD = self.sx(u_D, b.pc_vec)
+        T_D = mu * R_D
+        P_DR = P_DL - T_D
+        Q_DR = -WD["dkappa"] + sw * R_D
+        n2 = -P_DR * _t(thD) - Q_DR * _nr(thD)
+        q = []
+        for i in range(N + 1):
+            Wi = self.sx(Z[0, i], b.pc_vec)
+            q.append(-sw * (Wi["ddkappa"] + Z[2, i] * Wi["kappa"]))
+        return {
+            "R_C": R_C,
+            "T_C": T_C,
+            "T_D": T_D,
+            "theta_D": thD,
+            "u_D": u_D,
+            "kappa_D": WD["kappa"],
+            "length": L,
+            "q_min": ca.mmin(ca.vertcat(*q)),
+            "n2": n2,
+            "start_D": ca.vertcat(thD, WD["x"], WD["y"], WD["kappa"]),
+        }
+
+    @functools.lru_cache(maxsize=8)  # noqa: B019 - one integrator per substep count
+    def _contact_interval(self, substeps: int) -> ca.Function:
+        """RK4 over one interval of the contact segment: z = (u, theta, P)."""
+        z = ca.SX.sym("z", 3)
+        p = ca.SX.sym("p", self.n_params)
+        mu, sw, h = ca.SX.sym("mu"), ca.SX.sym("sw"), ca.SX.sym("h")
+
+        def f(zz):
+            W = self.sx(zz[0], p)
+            load = W["ddkappa"] + zz[2] * W["kappa"]
+            return ca.vertcat(1 / W["speed"], W["kappa"], mu * sw * load + W["kappa"] * W["dkappa"])
+
+        y = z
+        dt = h / substeps
+        for _ in range(substeps):
+            k1 = f(y)
+            k2 = f(y + dt / 2 * k1)
+            k3 = f(y + dt / 2 * k2)
+            k4 = f(y + dt * k3)
+            y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function("rk4_contact", [z, p, mu, sw, h], [y])
+
+    def seed_line(self, v: dict, shape, channel) -> dict:
+        v = dict(v)
+        if not math.isfinite(v.get("L_CD", math.nan)) or v["L_CD"] <= 0:
+            v["L_CD"] = 1e-3
+            v["s_C"] = v["s_C"] - 0.5e-3
+        if not math.isfinite(v.get("u_D", math.nan)):
+            v["u_D"] = v["u_C"] + v["L_CD"] / float(self.geometry(np.array([v["u_C"]]), channel.p).speed[0])
+        v["s_D"] = v["s_C"] + v["L_CD"]
+        if abs(v["R_D"]) < 1e-12 and math.isfinite(v.get("R_C", math.nan)):
+            v["R_D"] = 0.5 * v["R_C"]
+        return v
+
+    def line_guess(self, v: dict, shape, channel, nodes: int) -> dict:
+        frac = np.linspace(0.0, 1.0, nodes + 1)
+        u = v["u_C"] + frac * (v["u_D"] - v["u_C"])
+        th = np.asarray(shape(v["s_C"] + frac * v["L_CD"]))[0]
+        P0 = v.get("P_CR", math.nan)
+        P = np.full(nodes + 1, P0 if math.isfinite(P0) else 0.0)
+        return {"u_C": v["u_C"], "L_CD": v["L_CD"], "Z_CD": np.stack([u, th, P])}
+
+    def line_extent(self, v: dict) -> float:
+        return v["L_CD"]
+
     def arc(self, u, p) -> np.ndarray:
         """w(u) by the same quadrature as :meth:`arc_sx` (vectorised)."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
@@ -253,6 +389,63 @@ class ArcWall(WallCurve):
 
     def arc(self, u, p) -> np.ndarray:
         return -float(self._rho(p)) * np.atleast_1d(np.asarray(u, dtype=float))
+
+    # -- line contact: the capstan closed form (eq. 25-43, generalised to the inner wall) ------------
+    def line_unknowns(self, b) -> dict:
+        return {"dth": b.V.add("dtheta_CD")}
+
+    def line_law(self, b, seg: dict, *, sw: float, n1, thC, u_C, W_C: dict, mu, R_D) -> dict:
+        eps = sw
+        dth = seg["dth"]
+        rho = self._rho(b.pc_vec)
+        Q_L = -ca.dot(n1, _nr(thC))
+        P_L = -ca.dot(n1, _t(thC))
+        R_C = -eps * Q_L  # eq. (27): shear vanishes on the contact
+        T_C = mu * R_C
+        P_CR = P_L - T_C  # eq. (28)
+        thD = thC - dth
+        P_DL = P_CR * ca.exp(-eps * mu * dth)  # capstan law, eq. (33)-(35)
+        T_D = mu * R_D
+        P_DR = P_DL - T_D  # eq. (36)
+        n2 = -P_DR * _t(thD) - eps * R_D * _nr(thD)  # eq. (37)-(38)
+        WD = self.sx(thD, b.pc_vec)
+        return {
+            "R_C": R_C,
+            "T_C": T_C,
+            "T_D": T_D,
+            "theta_D": thD,
+            "u_D": thD,
+            "kappa_D": WD["kappa"],
+            "length": rho * dth,  # eq. (43)
+            "q_min": ca.fmin(eps * P_CR, eps * P_DL) / rho,  # q = eps P / rho, monotone along C-D
+            "n2": n2,
+            "start_D": ca.vertcat(thD, WD["x"], WD["y"], WD["kappa"]),
+        }
+
+    def seed_line(self, v: dict, shape, channel) -> dict:
+        v = dict(v)
+        rho = float(self._rho(channel.p))
+        if not math.isfinite(v.get("theta_D", math.nan)) or v["theta_D"] >= v["theta_C"]:
+            v["theta_D"] = v["theta_C"] - 1e-3 / rho
+            v["s_C"] = v["s_C"] - 0.5e-3
+        v["s_D"] = v["s_C"] + rho * (v["theta_C"] - v["theta_D"])
+        if abs(v["R_D"]) < 1e-12 and math.isfinite(v.get("R_C", math.nan)):
+            v["R_D"] = 0.5 * v["R_C"]
+        return v
+
+    def line_guess(self, v: dict, shape, channel, nodes: int) -> dict:
+        return {"dtheta_CD": v["theta_C"] - v["theta_D"]}
+
+    def line_extent(self, v: dict) -> float:
+        return v["theta_C"] - v["theta_D"]
+
+
+def _t(th):
+    return ca.vertcat(ca.cos(th), ca.sin(th))
+
+
+def _nr(th):
+    return ca.vertcat(ca.sin(th), -ca.cos(th))
 
 
 def unwrap_to(angle: np.ndarray | float, reference: float) -> np.ndarray | float:
