@@ -15,8 +15,9 @@ import math
 import numpy as np
 import pytest
 
-from elastica_nlp.inputs import CircularChannel, Friction, Wall
-from elastica_nlp.shooting import VALUE_KEYS, rod_state, shoot
+from elastica_nlp.channels import CircularChannel
+from elastica_nlp.inputs import Friction, Wall
+from elastica_nlp.shooting import VALUE_KEYS, WALL_KEYS, rod_state, shoot
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 H = 0.5 * CH.psi
@@ -44,7 +45,7 @@ def _mirror_error(values: dict[str, float], contact: str, wall: Wall | None) -> 
     s = np.linspace(0.0, s_b, 41)
     a = rod_state(CH, values, s, contact=contact, wall=wall)
     b = rod_state(CH, values, s_b - s, contact=contact, wall=wall)
-    x_b = CH.clamp_b[0]
+    x_b = CH.clamp_b.x
     return float(np.max(np.abs([a[0] + b[0], a[1] + b[1] - x_b, a[2] - b[2], a[3] - b[3]])))
 
 
@@ -52,7 +53,7 @@ def test_value_keys_and_initial_arc() -> None:
     """F_A = 0, no contact: the initial mid-radius arc, M_A = -2/(1+eta), Q_A = 0, dl_A = 0."""
     sol = shoot(CH, Friction(), contact="none", control="force", value=0.0)
     assert sol.success, sol.message
-    assert set(sol.values) == set(VALUE_KEYS)
+    assert set(sol.values) == set(VALUE_KEYS) | set(WALL_KEYS)
     v = sol.values
     assert v["M_A"] == pytest.approx(-2.0 / (1.0 + CH.eta), abs=1e-9)
     assert v["Q_A"] == pytest.approx(0.0, abs=1e-9)
@@ -153,6 +154,7 @@ def test_rolling_reproduces_sliding(
     if contact == "line":
         assert v["T_D"] == pytest.approx(sign * 0.5 * v["R_D"], abs=TOL)
     s = v["dl_A"] - v["s_C"] - CH.radius(w) * v["theta_C"]
+    assert v["S"] == s
     roll = shoot(
         CH,
         fr,
