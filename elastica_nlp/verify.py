@@ -427,6 +427,38 @@ def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float
 
 def _clearances(ch: _Chain, channel: Channel) -> tuple[float, float]:
     """Minimum clearance to the outer and inner wall, refined on the dense solution."""
+    if channel.scalar_clearance:
+        return _clearances_scalar(ch, channel)
+    sh = ch.shape
+    sides = (Wall.OUTER, Wall.INNER)
+    out = [float(np.min(channel.clearance(sh.x, sh.y, w))) for w in sides]
+    for s0, s1, sol, _n in ch.sols:
+        if sol is None:
+            continue
+        for k, w in enumerate(sides):
+            # vectorised: the minimum on 41 samples, then on 41 samples around it, and the vertex of
+            # the parabola through the three smallest (error ~ (h/40)^3 of a smooth clearance)
+            lo, hi = s0, s1
+            for _ in range(2):
+                grid = np.linspace(lo, hi, 41)
+                z = sol(grid)
+                vals = channel.clearance(z[1], z[2], w)
+                j = int(np.argmin(vals))
+                out[k] = min(out[k], float(vals[j]))
+                lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
+            if 0 < j < len(grid) - 1:
+                d0, d1, d2 = vals[j - 1 : j + 2]
+                den = d0 - 2 * d1 + d2
+                if den > 0:
+                    sv = grid[j] + 0.5 * (grid[j] - grid[j - 1]) * (d0 - d2) / den
+                    zv = sol(np.array([sv]))
+                    out[k] = min(out[k], float(channel.clearance(zv[1], zv[2], w)[0]))
+    return out[0], out[1]
+
+
+def _clearances_scalar(ch: _Chain, channel: Channel) -> tuple[float, float]:
+    """The same with scalar refinement (bounded minimisation), for channels whose clearance is a
+    closed form (the circle: the distance from its centre)."""
     sh = ch.shape
     sides = (Wall.OUTER, Wall.INNER)
     out = [float(np.min(channel.clearance(sh.x, sh.y, w))) for w in sides]

@@ -68,6 +68,8 @@ class Channel(ABC):
     kind: ClassVar[str]
     #: names of the entries of :meth:`parameters`, the channel's part of the NLP parameter vector
     parameter_names: ClassVar[tuple[str, ...]]
+    #: True when :meth:`clearance` is a cheap closed form (refined point by point in the verification)
+    scalar_clearance: ClassVar[bool] = False
 
     # -- identity ---------------------------------------------------------------------------------
     @abstractmethod
@@ -241,7 +243,7 @@ class Channel(ABC):
             raise ChannelError("the outer and the inner wall cross each other")
         for name, c in (("A", self.clamp_a), ("B", self.clamp_b)):
             for w in (Wall.OUTER, Wall.INNER):
-                gap = float(self.clearance(c.x, c.y, w)[0])
+                gap = float(self.clearance(c.x, c.y, w))
                 if not gap > 0:
                     raise ChannelError(
                         f"clamp {name} at ({c.x:.6g}, {c.y:.6g}) lies outside the channel "

@@ -225,16 +225,21 @@ class CurveWall(WallCurve):
     # -- numeric ---------------------------------------------------------------------------------
     @functools.lru_cache(maxsize=32)  # noqa: B019 - walls are long-lived; one map per array length
     def _mapped(self, n: int) -> ca.Function:
-        return self._f.map(n)
+        """All eight quantities stacked, evaluated at n parameter values at once."""
+        u = ca.SX.sym("u")
+        p = ca.SX.sym("p", self.n_params)
+        stacked = ca.Function("wall_all", [u, p], [ca.vertcat(*self._f(u, p))])
+        return stacked.map(n)
 
     def geometry(self, u, p) -> WallGeometry:
         u = np.atleast_1d(np.asarray(u, dtype=float))
         shape = u.shape
         flat = u.ravel()
         pv = np.asarray(p, dtype=float).reshape(-1)
-        out = self._mapped(flat.size)(flat[None, :], pv)
-        vals = [np.asarray(o).reshape(shape) for o in out]
-        return WallGeometry(u, *vals)
+        n = 1 << max(0, (flat.size - 1).bit_length())  # maps for powers of two, padded
+        padded = np.concatenate([flat, np.full(n - flat.size, flat[0] if flat.size else 0.0)])
+        out = np.asarray(self._mapped(n)(padded[None, :], pv))[:, : flat.size]
+        return WallGeometry(u, *(row.reshape(shape) for row in out))
 
     # -- line contact: the equations along the contact, integrated (multiple shooting) ---------------
     def line_unknowns(self, b) -> dict:
