@@ -311,3 +311,128 @@ def plot_sinusoid(
         title or f"Sinusoidal input (cf. Fig. 7): a = {amplitude:g} $r_o$, {_params(path)}", fontsize=12
     )
     return _save(fig, out_png)
+
+
+# -- the rod in its channel ------------------------------------------------------------------------
+def plot_rod(
+    results,
+    out_png: str | os.PathLike,
+    *,
+    title: str | None = None,
+    labels: Sequence[str] | None = None,
+    forces: bool = True,
+) -> FsPath:
+    """The walls, the clamps and the rod at one or several equilibria, with the contacts marked and
+    the wall's contact forces drawn as arrows.
+
+    Parameters
+    ----------
+    results : StepResult or sequence of StepResult
+        Equilibria of one channel (e.g. ``path.results[k]`` or ``[e.result for e in path.events]``).
+    out_png : path-like
+        PNG file to write.
+    title : str, optional
+        Defaults to the channel and, for one equilibrium, its input and pattern.
+    labels : sequence of str, optional
+        Legend entry of each rod (default: input value and pattern).
+    forces : bool
+        Draw the wall's forces on the rod: concentrated forces at C (and D) and the distributed
+        normal load q along a line contact (arrows scaled to the largest, the scale in the legend).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    from .channels import Wall
+    from .equilibrium import StepResult
+
+    rs = [results] if isinstance(results, StepResult) else list(results)
+    if not rs or not all(isinstance(r, StepResult) for r in rs):
+        raise TypeError("plot_rod needs a StepResult or a non-empty sequence of them")
+    ch = rs[0].channel
+    fig = Figure(figsize=(9.0, 6.5 + (0.25 * len(rs) if len(rs) > 2 else 0.0)), layout="constrained")
+    ax = fig.add_subplot()
+    for w, col in ((Wall.OUTER, "0.25"), (Wall.INNER, "0.45")):
+        g = ch.wall(w).sample(ch.p, 801)
+        ax.plot(g.x, g.y, "-", color=col, lw=2.2, label=f"{w.value} wall")
+    ref = ch.reference_shape(np.linspace(0.0, ch.s_b0, 201))
+    ax.plot(ref[1], ref[2], ":", color="0.55", lw=1.2, label="reference rod")
+    for name, c in (("A", ch.clamp_a), ("B", ch.clamp_b)):
+        ax.plot(c.x, c.y, "s", color="black", ms=7)
+        ax.annotate(name, (c.x, c.y), xytext=(-14 if name == "A" else 6, -14), textcoords="offset points",
+                    fontsize=11, fontweight="bold")  # fmt: skip
+    span = float(np.ptp(np.concatenate([ref[1], ref[2]])))
+    arrows = []  # (x, y, fx, fy, colour)
+    for k, r in enumerate(rs):
+        colour = _COLOURS[k % len(_COLOURS)]
+        sh = r.shape
+        lab = labels[k] if labels is not None else f"input {r.value:+.4g}: {r.label}"
+        ax.plot(sh.x, sh.y, "-", color=colour, lw=1.8, label=lab)
+        v = r.values
+        if r.pattern.wall is None:
+            continue
+        sw = r.pattern.wall.eps
+        sC = v["s_C"]
+        zC = sh(np.array([sC]))[:, 0]
+        ax.plot(zC[1], zC[2], "o", color=colour, ms=7, mec="black")
+        ax.annotate("C", (zC[1], zC[2]), xytext=(5, 5), textcoords="offset points", fontsize=10, color=colour)
+        nu = lambda th: np.array([math.sin(th), -math.cos(th)])  # noqa: E731
+        tt = lambda th: np.array([math.cos(th), math.sin(th)])  # noqa: E731
+        if r.pattern.contact.value == "point":
+            f = sw * v["R_C"] * nu(zC[0]) - v["T_C"] * tt(zC[0])
+            arrows.append((zC[1], zC[2], f[0], f[1], colour))
+        else:
+            sD = v["s_D"]
+            seg = np.linspace(sC, sD, 60)
+            zz = sh(seg)
+            ax.plot(zz[1], zz[2], "-", color=colour, lw=5, alpha=0.45, solid_capstyle="round")
+            zD = sh(np.array([sD]))[:, 0]
+            ax.plot(zD[1], zD[2], "o", color=colour, ms=7, mec="black")
+            ax.annotate(
+                "D", (zD[1], zD[2]), xytext=(5, 5), textcoords="offset points", fontsize=10, color=colour
+            )
+            for z, R, T in ((zC, v["R_C"], v["T_C"]), (zD, v["R_D"], v["T_D"])):
+                f = sw * R * nu(z[0]) - T * tt(z[0])
+                arrows.append((z[1], z[2], f[0], f[1], colour))
+            load = r.verification.line_load
+            if load is not None and len(load[0]) > 2:
+                idx = np.linspace(0, len(load[0]) - 1, min(12, len(load[0]))).astype(int)
+                st = sh(load[0][idx])
+                mu = v["mu"]
+                for j, i in enumerate(idx):
+                    q = load[1][i]
+                    th = st[0, j]
+                    # distributed load per unit length (normal q and friction mu q)
+                    f = q * (sw * nu(th) - mu * tt(th))
+                    arrows.append((st[1, j], st[2, j], f[0], f[1], colour + "|q"))
+    if forces and arrows:
+        # concentrated forces and distributed loads on their own scales (different units)
+        for kind, length, lw, what, unit in (
+            ("point", 0.18, 1.6, "concentrated wall force", "EI/L^2"),
+            ("q", 0.07, 0.9, "distributed wall load", "EI/L^3"),
+        ):
+            sel = [a for a in arrows if a[4].endswith("|q") == (kind == "q")]
+            if not sel:
+                continue
+            big = max(math.hypot(a[2], a[3]) for a in sel) or 1.0
+            scale = length * span / big
+            for x, y, fx, fy, colour in sel:
+                ax.annotate("", (x + scale * fx, y + scale * fy), (x, y),
+                            arrowprops={"arrowstyle": "-|>", "color": colour.split("|")[0], "lw": lw,
+                                        "shrinkA": 0, "shrinkB": 0})  # fmt: skip
+            ax.plot([], [], " ", label=f"arrows: {what}, longest {big:.3g} {unit}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [L]", fontsize=11)
+    ax.set_ylabel("y [L]", fontsize=11)
+    ax.text(0.01, 0.99, "L: the channel's length unit (r_o on the paper's circle); forces in EI/L^2",
+            transform=ax.transAxes, va="top", fontsize=8, color="0.35")  # fmt: skip
+    ax.grid(alpha=0.3)
+    if len(rs) > 2:  # many rods: the legend below the axes, where it covers nothing
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8.5, ncol=2)
+    else:
+        ax.legend(loc="lower center", fontsize=8.5)
+    if title is None:
+        title = ch.label if len(rs) > 1 else f"{ch.label}\ninput {rs[0].value:+.5g}: {rs[0].label}"
+    ax.set_title(title, fontsize=10.5)
+    return _save(fig, out_png)

@@ -179,7 +179,8 @@ def _line_contact(channel, wall, sw, v, zC, n, points, svals, pieces, sols):
     Q_DR = -float(gD.dkappa[0]) + sw * v["R_D"]
     n = -P_DR * _t(thD) - Q_DR * _nr(thD)
     state_D = np.array([thD, float(gD.x[0]), float(gD.y[0]), float(gD.kappa[0])])
-    return state_D, n, {"u_D": u_D, "theta_D": thD, "q_min": float(np.min(q)), "R_C": R_C}
+    out = {"u_D": u_D, "theta_D": thD, "q_min": float(np.min(q)), "R_C": R_C, "s": v["s_C"] + grid, "q": q}
+    return state_D, n, out
 
 
 @dataclass
@@ -193,6 +194,8 @@ class Verification:
     tol: float = 1e-6
     problems: list[str] = field(default_factory=list)
     violations: list[str] = field(default_factory=list)
+    #: line contact: (s, q) samples of the normal load along C-D from the independent integration
+    line_load: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def accurate(self) -> bool:
@@ -270,6 +273,7 @@ def verify(
         r["line_end_u"] = abs(ch.contact["u_D"] - v["u_D"])
         r["line_end_theta"] = abs(ch.contact["theta_D"] - v["theta_D"])
         r["line_R_C"] = abs(ch.contact["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
+        ver.line_load = (ch.contact["s"], ch.contact["q"])
     r["length"] = abs(v["s_B"] - (channel.s_b0 + v["dl_A"] - v["dl_B"]))
     n_last = ch.n_last
     if nodes:
