@@ -1,0 +1,277 @@
+"""The channel API (issue 8): wall geometry against closed forms and finite differences, clearances
+against brute force, the checks on construction, and TOML files."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from elastica_nlp.channels import (
+    CentrelineChannel,
+    ChannelError,
+    CircularChannel,
+    EllipticChannel,
+    ParametricChannel,
+    Wall,
+    channel_from_dict,
+    load_channel,
+)
+
+U = np.linspace(-1.2, 1.2, 7)
+
+
+@pytest.mark.parametrize("aspect", [0.85, 1.0, 1.15])
+def test_ellipse_geometry_matches_closed_forms(aspect: float) -> None:
+    """r(u) = O + rho (sin u, b cos u): speed rho sqrt(cos^2 + b^2 sin^2), curvature
+    -b / (rho (cos^2 + b^2 sin^2)^(3/2)) (clockwise: negative), tangent (cos u, -b sin u)/speed."""
+    ch = EllipticChannel(150.0, 0.8, aspect)
+    for side, rho in ((Wall.OUTER, 1.0), (Wall.INNER, 0.8)):
+        g = ch.geometry(side, U)
+        den = np.cos(U) ** 2 + aspect**2 * np.sin(U) ** 2
+        assert g.speed == pytest.approx(rho * np.sqrt(den), rel=1e-13)
+        assert g.kappa == pytest.approx(-aspect / (rho * den**1.5), rel=1e-12)
+        assert np.stack([g.tx, g.ty]) == pytest.approx(
+            np.stack([np.cos(U), -aspect * np.sin(U)]) / np.sqrt(den)
+        )
+        ox, oy = ch.centre
+        assert g.x == pytest.approx(ox + rho * np.sin(U), abs=1e-14)
+        assert g.y == pytest.approx(oy + rho * aspect * np.cos(U), abs=1e-14)
+
+
+@pytest.mark.parametrize("aspect", [0.85, 1.15])
+def test_curvature_derivatives_and_arc_length(aspect: float) -> None:
+    """kappa' and kappa'' along the arc length against central differences of kappa; the arc length
+    against adaptive quadrature of the speed."""
+    ch = EllipticChannel(150.0, 0.8, aspect)
+    w = ch.wall(Wall.OUTER)
+    h = 1e-4
+    for u in (-0.9, 0.2, 1.1):
+        g0, gp, gm = (w.geometry(np.array([x]), ch.p) for x in (u, u + h, u - h))
+        sp = float(g0.speed[0])
+        assert float(g0.dkappa[0]) == pytest.approx(float(gp.kappa[0] - gm.kappa[0]) / (2 * h * sp), rel=1e-6)
+        assert float(g0.ddkappa[0]) == pytest.approx(
+            float(gp.dkappa[0] - gm.dkappa[0]) / (2 * h * sp), rel=1e-5
+        )
+        ref = quad(lambda x: float(w.geometry(np.array([x]), ch.p).speed[0]), 0.0, u, epsabs=1e-14)[0]
+        assert float(w.arc(np.array([u]), ch.p)[0]) == pytest.approx(ref, abs=1e-12)
+
+
+def test_centreline_arc_is_the_paper_circle() -> None:
+    """A centreline arc of radius (1+eta)/2 and half-width (1-eta)/2 has the circle's walls, clamps,
+    reference rod and clamp threshold."""
+    circle = CircularChannel.from_degrees(150.0, 0.8)
+    arc = CentrelineChannel.arc(150.0, 0.9, 0.1)
+    for a, b in ((arc.clamp_a, circle.clamp_a), (arc.clamp_b, circle.clamp_b)):
+        assert a == pytest.approx(b, abs=1e-14)
+    assert arc.s_b0 == pytest.approx(circle.s_b0, rel=1e-14)
+    assert arc.clamp_threshold == pytest.approx(circle.clamp_threshold, rel=1e-12)
+    for side in (Wall.OUTER, Wall.INNER):
+        g = arc.geometry(side, U)
+        assert g.kappa == pytest.approx(-1 / circle.radius(side), rel=1e-12)
+        assert np.hypot(g.x - circle.centre[0], g.y - circle.centre[1]) == pytest.approx(circle.radius(side))
+
+
+@pytest.mark.parametrize(
+    "channel",
+    [
+        EllipticChannel(150.0, 0.8, 1.15),
+        CentrelineChannel.arc(140.0, 0.9, 0.12, narrowing={"at": 0.3, "depth": 0.5, "length": 0.2}),
+    ],
+    ids=["ellipse", "narrowing"],
+)
+def test_clearance_against_brute_force(channel) -> None:
+    """Signed clearance = distance to the nearest of 200001 wall samples, positive inside."""
+    rng = np.random.default_rng(3)
+    s = rng.uniform(0.05, 0.95, 25) * channel.s_b0
+    st = channel.reference_shape(s)
+    pts = st[1:3] + 0.03 * rng.standard_normal((2, s.size))
+    for side in (Wall.OUTER, Wall.INNER):
+        g = channel.wall(side).sample(channel.p, 200001)
+        d = np.min(np.hypot(pts[0][:, None] - g.x[None, :], pts[1][:, None] - g.y[None, :]), axis=1)
+        gap = channel.clearance(pts[0], pts[1], side)
+        assert np.abs(gap) == pytest.approx(d, abs=1e-8)
+        # inside the channel the reference rod is at positive clearance from both walls
+        assert np.all(channel.clearance(st[1], st[2], side) > 0)
+
+
+def test_narrowing_makes_the_channel_narrower_at_the_lesion() -> None:
+    ch = CentrelineChannel.arc(150.0, 0.9, 0.1, narrowing={"at": 0.0, "depth": 0.6, "length": 0.15})
+    top = ch.reference_shape(np.array([0.5 * ch.s_b0]))
+    gap = sum(ch.clearance(top[1], top[2], w)[0] for w in (Wall.OUTER, Wall.INNER))
+    assert gap == pytest.approx(2 * 0.1 * (1 - 0.6), rel=1e-6)
+
+
+def test_from_points_reproduces_an_arc() -> None:
+    """A centreline sampled from an arc (25 points) gives back its curvature and clamps."""
+    ph = np.radians(np.linspace(-75, 75, 25))
+    r, a = 0.9, math.radians(75)
+    pts = np.c_[r * np.sin(ph) + r * math.sin(a), r * np.cos(ph) - r * math.cos(a)]
+    ch = CentrelineChannel.from_points(pts, 0.1)
+    circle = CircularChannel.from_degrees(150.0, 0.8)
+    assert ch.clamp_b[:2] == pytest.approx(circle.clamp_b[:2], abs=1e-12)
+    assert ch.clamp_a.theta == pytest.approx(circle.clamp_a.theta, abs=1e-5)
+    g = ch.geometry(Wall.OUTER, np.linspace(0.1, 0.9, 9))
+    assert g.kappa == pytest.approx(-1.0, abs=2e-3)
+
+
+# -- checks on construction ----------------------------------------------------------------------
+def _ring(scale_outer: float, scale_inner: float):
+    return (
+        lambda u: (scale_outer * ca.sin(u), scale_outer * ca.cos(u)),
+        lambda u: (scale_inner * ca.sin(u), scale_inner * ca.cos(u)),
+    )
+
+
+def _clamps(r: float = 0.9, half: float = 1.2):
+    return (-r * math.sin(half), r * math.cos(half), half), (r * math.sin(half), r * math.cos(half), -half)
+
+
+def _steep():
+    """Clamps on the mid-circle but turned 0.35 rad outwards: the arc through them bulges out."""
+    a, b = _clamps()
+    return (a[0], a[1], a[2] + 0.35), (b[0], b[1], b[2] - 0.35)
+
+
+def test_parametric_channel_of_the_user() -> None:
+    outer, inner = _ring(1.0, 0.8)
+    a, b = _clamps()
+    ch = ParametricChannel(outer, inner, (-1.3, 1.3), (-1.3, 1.3), a, b)
+    assert ch.clamp_threshold == pytest.approx(1 / math.tan(1.2), rel=1e-9)
+    assert ch.s_b0 == pytest.approx(0.9 * 2.4, rel=1e-12)
+    with pytest.raises(ChannelError, match="cannot be written"):
+        ch.to_dict()
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (
+            lambda: ParametricChannel(*_ring(1.0, 1.1), (-1.3, 1.3), (-1.3, 1.3), *_clamps()),
+            "outside the channel",
+        ),
+        (
+            lambda: ParametricChannel(
+                lambda u: (ca.sin(u), ca.cos(u)),
+                lambda u: (0.8 * ca.sin(u), 1.2 - 0.5 * ca.cos(u)),
+                (-1.3, 1.3),
+                (-1.3, 1.3),
+                *_clamps(),
+            ),
+            "cross",
+        ),
+        (
+            lambda: ParametricChannel(
+                lambda u: (ca.sin(3 * u), ca.cos(u)),
+                lambda u: (0.8 * ca.sin(u), 0.8 * ca.cos(u)),
+                (-1.3, 1.3),
+                (-1.3, 1.3),
+                *_clamps(),
+            ),
+            "intersects itself",
+        ),
+        (
+            lambda: ParametricChannel(
+                *_ring(1.0, 0.8), (-1.3, 1.3), (-1.3, 1.3), _clamps()[0], (0.85, 0.32, -1.0)
+            ),
+            "mirror images",
+        ),
+        (
+            lambda: ParametricChannel(*_ring(1.0, 0.8), (-1.3, 1.3), (-1.3, 1.3), *_steep()),
+            "leaves the channel",
+        ),
+        (lambda: CentrelineChannel.arc(150.0, 0.3, 0.31), "half_width must lie in"),
+        (lambda: CentrelineChannel(lambda u: (ca.sin(u), ca.cos(u)), 1.2, (-1.0, 1.0)), "folds"),
+        (
+            lambda: CentrelineChannel(lambda u: (ca.sin(u), ca.cos(u)), -0.1, (-1.0, 1.0)),
+            "half_width must be > 0",
+        ),
+        (lambda: EllipticChannel(200.0, 0.8, 1.0), "psi_deg must lie in"),
+        (lambda: EllipticChannel(150.0, 0.8, 0.0), "aspect must lie in"),
+        (
+            lambda: ParametricChannel(lambda u: ca.sin(u), *_ring(1, 0.8)[1:], (-1, 1), (-1, 1), *_clamps()),
+            "return \\(x, y\\)",
+        ),
+    ],
+    ids=[
+        "clamp-outside",
+        "walls-cross",
+        "self-intersection",
+        "asymmetric-clamps",
+        "rod-leaves",
+        "arc-too-wide",
+        "offset-folds",
+        "negative-width",
+        "psi-range",
+        "aspect-range",
+        "one-coordinate",
+    ],
+)
+def test_bad_channels_are_named(make, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_wall_too_sharp_for_the_grid() -> None:
+    ch = CentrelineChannel.arc(150.0, 0.3, 0.05)  # wall radius 0.25: 4x the circle's curvature
+    ch.check_discretisation(32)
+    with pytest.raises(ChannelError, match="too sharply curved for 4 shooting intervals"):
+        ch.check_discretisation(4)
+
+
+# -- TOML ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "channel",
+    [
+        CircularChannel.from_degrees(150.0, 0.8),
+        EllipticChannel(150.0, 0.8, 1.1),
+        CentrelineChannel.arc(150.0, 0.9, 0.1, narrowing={"at": 0.3, "depth": 0.5, "length": 0.2}),
+    ],
+    ids=["circular", "elliptic", "centreline-arc"],
+)
+def test_toml_round_trip(channel, tmp_path) -> None:
+    path = tmp_path / "channel.toml"
+    channel.save_toml(path)
+    again = load_channel(path)
+    assert type(again) is type(channel) and again.to_dict() == channel.to_dict()
+    assert again.clamp_b == pytest.approx(channel.clamp_b) and again.s_b0 == pytest.approx(channel.s_b0)
+
+
+def test_toml_example_of_the_issue(tmp_path) -> None:
+    path = tmp_path / "ellipse.toml"
+    path.write_text('kind = "elliptic"\npsi_deg = 150\neta = 0.8\naspect = 1.1\n')
+    ch = load_channel(path)
+    assert isinstance(ch, EllipticChannel) and ch.aspect == 1.1
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('kind = "oval"\n', "unknown channel kind 'oval'"),
+        ("psi_deg = 150\n", "needs a 'kind' key"),
+        ('kind = "elliptic"\npsi_deg = 150\n', "needs eta"),
+        ('kind = "elliptic"\npsi_deg = 150\neta = 0.8\nwidth = 2\n', "unknown width"),
+        ('kind = "elliptic"\npsi_deg = 150\neta = 1.8\n', "eta must lie in"),
+        ("kind = elliptic\n", "not valid TOML"),
+    ],
+)
+def test_bad_toml_files(tmp_path, text: str, match: str) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ChannelError, match=match) as exc:
+        load_channel(path)
+    assert str(path) in str(exc.value)
+
+
+def test_binary_and_missing_toml(tmp_path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_bytes(b"\x89PNG\r\n\x00\xff")
+    with pytest.raises(ChannelError, match="not valid TOML"):
+        load_channel(path)
+    with pytest.raises(ChannelError, match="cannot be read"):
+        load_channel(tmp_path / "absent.toml")
+    with pytest.raises(ChannelError, match="kind"):
+        channel_from_dict({"psi_deg": 150})
