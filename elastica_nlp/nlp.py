@@ -80,12 +80,13 @@ class _Vars:
     """Named blocks of the decision vector (no stride slicing)."""
 
     names: list[str] = field(default_factory=list)
-    syms: list[ca.SX] = field(default_factory=list)
+    syms: list = field(default_factory=list)
     slices: dict[str, slice] = field(default_factory=dict)
     size: int = 0
+    sym: type = ca.SX
 
-    def add(self, name: str, rows: int = 1, cols: int = 1) -> ca.SX:
-        s = ca.SX.sym(name, rows, cols)
+    def add(self, name: str, rows: int = 1, cols: int = 1):
+        s = self.sym.sym(name, rows, cols)
         self.names.append(name)
         self.syms.append(s)
         self.slices[name] = slice(self.size, self.size + rows * cols)
@@ -104,20 +105,25 @@ class Builder:
     lengths, ``n1`` the internal force on the first segment, ``dl_A`` the length fed in at A.
     """
 
-    def __init__(self, pattern: Pattern, disc: Discretisation, channel: Channel) -> None:
+    def __init__(
+        self, pattern: Pattern, disc: Discretisation, channel: Channel, *, sym: type = ca.SX, interval=None
+    ) -> None:
         self.pattern, self.disc, self.channel = pattern, disc, channel
         self.N = disc.nodes
-        self.V = _Vars()
+        self.sym = sym
+        self.V = _Vars(sym=sym)
         nch = len(channel.parameter_names)
-        self.p = ca.SX.sym("p", nch + len(COMMON_PARAMETERS))
+        self.p = sym.sym("p", nch + len(COMMON_PARAMETERS))
         split = ca.vertsplit(self.p)
-        self.pc_vec = self.p[:nch] if nch else ca.SX(0, 1)
+        self.pc_vec = self.p[:nch] if nch else sym(0, 1)
         self.P = dict(zip(COMMON_PARAMETERS, split[nch:], strict=True))
         self.g: list[ca.SX] = []
         self.lbg: list[float] = []
         self.ubg: list[float] = []
         self.g_names: list[str] = []
-        self.interval = make_interval(disc.substeps)
+        # SX (the Ipopt NLP): every interval inlined; MX (the Newton system): one mapped call per
+        # segment of ``interval`` (possibly compiled, elastica_nlp.compiled)
+        self.interval = interval or make_interval(disc.substeps)
         self.out: dict = {}
 
     def eq(self, name: str, expr) -> None:
@@ -136,6 +142,11 @@ class Builder:
 
     def shoot(self, X, n, L, name: str) -> None:
         h = L / self.N
+        if self.sym is ca.MX:
+            nxt = self.interval.map(self.N)(X[:, : self.N], ca.repmat(n, 1, self.N), ca.repmat(h, 1, self.N))
+            # the same rows in the same order as the SX version's interval-by-interval constraints
+            self.eq(name, X[:, 1:] - nxt)
+            return
         for i in range(self.N):
             self.eq(name, X[:, i + 1] - self.interval(X[:, i], n, h))
 
@@ -158,44 +169,11 @@ class EquilibriumProblem:
         self.disc = disc
         self.family = channel.family()
         self.parameter_names = parameter_names(channel)
-        b = Builder(pattern, disc, channel)
-        N = disc.nodes
-        V = b.V
-        xA, yA, thA, xB, yB, thB = channel.clamps_sx(b.pc_vec)
-
-        M_A, Q_A, F_A, dl_A = V.add("M_A"), V.add("Q_A"), V.add("F_A"), V.add("dl_A")
-        b_p, b_m, c_p, c_m = V.add("b_p"), V.add("b_m"), V.add("c_p"), V.add("c_m")
-        b.Ls = [V.add(f"L{k + 1}") for k in range(pattern.n_segments)]
-        b.Xs = [V.add(f"X{k + 1}", 4, N + 1) for k in range(pattern.n_segments)]
-        b.dl_A = dl_A
-
-        # Clamp A (eq. 10-12); internal force on the first segment is -f_A (docs/model.md).
-        b.eq("bc_A", b.Xs[0][:, 0] - ca.vertcat(thA, xA, yA, M_A))
-        b.n1 = -(F_A * _t(thA) + Q_A * _nr(thA))
-        b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")
-        nan = ca.SX(np.nan)
-        b.out = {k: nan for k in OUTPUTS}
-        b.out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
-        n_last, total = pattern.build(b)
-        if pattern.n_segments > 1:
-            b.shoot(b.Xs[1], n_last, b.Ls[1], "ode_2")
-
-        XB = b.Xs[-1][:, N]
-        b.eq("bc_B", ca.vertcat(XB[0] - thB, XB[1] - xB, XB[2] - yB))  # eq. (13)-(15)
-        dl_B = b.P["dlB_ref"] + b_p - b_m
-        s_B0 = channel.s_b0_sx(b.pc_vec)
-        b.eq("length", total - (s_B0 + dl_A - dl_B))
-        P_B = -ca.dot(n_last, _t(thB))
-        Q_B = ca.dot(n_last, _nr(thB))
-        b.eq("clamp_p", c_p - (b.P["mu_B"] * b.P["sgnQB"] * Q_B - P_B))
-        b.eq("clamp_m", c_m - (b.P["mu_B"] * b.P["sgnQB"] * Q_B + P_B))
-        b.le("compl_clamp_p", b_p * c_p, b.P["tau"])
-        b.le("compl_clamp_m", b_m * c_m, b.P["tau"])
-        b.out.update(dl_B=dl_B, s_B=s_B0 + dl_A - dl_B, P_B=P_B, Q_B=Q_B, b_p=b_p, b_m=b_m, c_p=c_p, c_m=c_m)
-
-        x = V.vector()
-        self.vars = V
-        self.nx = V.size
+        self._channel = channel
+        b = _build(pattern, disc, channel, ca.SX)
+        x = b.V.vector()
+        self.vars = b.V
+        self.nx = b.V.size
         self.np = b.p.numel()
         self.g_names = b.g_names
         self.lbg = np.array(b.lbg)
@@ -205,6 +183,19 @@ class EquilibriumProblem:
             "outputs", [x, b.p], [ca.vertcat(*[b.out[k] for k in OUTPUTS])], ["x", "p"], ["y"]
         )
         self._solvers: dict[tuple, ca.Function] = {}
+        self._mx = None
+
+    def equalities_mx(self):
+        """(x, p, g) in MX: the equality constraints (rows with lbg = ubg, in order), each segment's
+        shooting intervals one mapped call of the (compiled where a compiler is present) interval."""
+        if self._mx is None:
+            from .compiled import interval_function
+
+            b = _build(self.pattern, self.disc, self._channel, ca.MX, interval_function(self.disc.substeps))
+            rows = [i for i, (lo, hi) in enumerate(zip(b.lbg, b.ubg, strict=True)) if lo == hi]
+            g = ca.vertcat(*b.g)
+            self._mx = (b.V.vector(), b.p, g[rows])
+        return self._mx
 
     # -- solver instances -------------------------------------------------------------
     def solver(self, *, warm: bool, tol: float, max_iter: int, print_level: int) -> ca.Function:
@@ -264,6 +255,45 @@ class EquilibriumProblem:
     def evaluate(self, x: np.ndarray, p: np.ndarray) -> dict[str, float]:
         y = np.asarray(self.outputs(x, p)).ravel()
         return dict(zip(OUTPUTS, (float(v) for v in y), strict=True))
+
+
+def _build(pattern: Pattern, disc: Discretisation, channel: Channel, sym: type, interval=None) -> Builder:
+    """Link clamp A, the segments, the pattern's own part and clamp B (eq. 10-15, 44) in ``sym``."""
+    b = Builder(pattern, disc, channel, sym=sym, interval=interval)
+    N = disc.nodes
+    V = b.V
+    xA, yA, thA, xB, yB, thB = channel.clamps_sx(b.pc_vec)
+
+    M_A, Q_A, F_A, dl_A = V.add("M_A"), V.add("Q_A"), V.add("F_A"), V.add("dl_A")
+    b_p, b_m, c_p, c_m = V.add("b_p"), V.add("b_m"), V.add("c_p"), V.add("c_m")
+    b.Ls = [V.add(f"L{k + 1}") for k in range(pattern.n_segments)]
+    b.Xs = [V.add(f"X{k + 1}", 4, N + 1) for k in range(pattern.n_segments)]
+    b.dl_A = dl_A
+
+    # Clamp A (eq. 10-12); internal force on the first segment is -f_A (docs/model.md).
+    b.eq("bc_A", b.Xs[0][:, 0] - ca.vertcat(thA, xA, yA, M_A))
+    b.n1 = -(F_A * _t(thA) + Q_A * _nr(thA))
+    b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")
+    nan = ca.SX(np.nan)
+    b.out = {k: nan for k in OUTPUTS}
+    b.out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
+    n_last, total = pattern.build(b)
+    if pattern.n_segments > 1:
+        b.shoot(b.Xs[1], n_last, b.Ls[1], "ode_2")
+
+    XB = b.Xs[-1][:, N]
+    b.eq("bc_B", ca.vertcat(XB[0] - thB, XB[1] - xB, XB[2] - yB))  # eq. (13)-(15)
+    dl_B = b.P["dlB_ref"] + b_p - b_m
+    s_B0 = channel.s_b0_sx(b.pc_vec)
+    b.eq("length", total - (s_B0 + dl_A - dl_B))
+    P_B = -ca.dot(n_last, _t(thB))
+    Q_B = ca.dot(n_last, _nr(thB))
+    b.eq("clamp_p", c_p - (b.P["mu_B"] * b.P["sgnQB"] * Q_B - P_B))
+    b.eq("clamp_m", c_m - (b.P["mu_B"] * b.P["sgnQB"] * Q_B + P_B))
+    b.le("compl_clamp_p", b_p * c_p, b.P["tau"])
+    b.le("compl_clamp_m", b_m * c_m, b.P["tau"])
+    b.out.update(dl_B=dl_B, s_B=s_B0 + dl_A - dl_B, P_B=P_B, Q_B=Q_B, b_p=b_p, b_m=b_m, c_p=c_p, c_m=c_m)
+    return b
 
 
 _CACHE: dict[tuple, EquilibriumProblem] = {}

@@ -137,7 +137,13 @@ def event_letter(e: Event, mu_wall: float) -> str | None:
         A transition from :attr:`Path.events`.
     mu_wall : float
         Wall friction mu_l [-]; the frictionless curves use other letters (g, h, n, o).
+
+    The letters belong to the paper's circular channel; on any other channel there are none.
     """
+    from .channels import CircularChannel
+
+    if not isinstance(e.result.channel, CircularChannel):
+        return None
     wall = _event_wall(e)
     if wall is None:
         return None
@@ -330,17 +336,15 @@ def path_summary(path: Path) -> dict:
 
 
 def write_paths_csv(out_csv: str | FsPath, paths: Sequence[Path], t: Sequence[np.ndarray] | None = None):
-    """One CSV for several paths: :data:`ROW_COLUMNS` preceded by the parameters of each path
-    (and a time column ``t`` when given)."""
-    cols = ["psi_deg", "eta", "mu_wall", "mu_clamp"] + (["t"] if t is not None else []) + ROW_COLUMNS
+    """One CSV for several paths: :data:`ROW_COLUMNS` preceded by the channel (its kind and
+    parameters, :meth:`Channel.columns`) and friction of each path (and a time column ``t``)."""
+    chan_cols: list[str] = []
+    for p in paths:
+        chan_cols += [k for k in p.channel.columns() if k not in chan_cols]
+    cols = chan_cols + ["mu_wall", "mu_clamp"] + (["t"] if t is not None else []) + ROW_COLUMNS
     rows = []
     for k, p in enumerate(paths):
-        extra = {
-            "psi_deg": p.channel.psi_deg,
-            "eta": p.channel.eta,
-            "mu_wall": p.friction.mu_wall,
-            "mu_clamp": p.friction.mu_clamp,
-        }
+        extra = {**p.channel.columns(), "mu_wall": p.friction.mu_wall, "mu_clamp": p.friction.mu_clamp}
         for i, r in enumerate(p.rows()):
             if t is not None:
                 r["t"] = float(t[k][i])

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .channels import Channel, CircularChannel
 from .equilibrium import StepResult
-from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
+from .inputs import Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
 from .patterns import ClampMode, Contact, Control
 from .stepper import Event, Stepper, StepperError, StepperState
@@ -44,7 +45,7 @@ Progress = Callable[[str], None]
 class Path:
     """A computed quasi-static path: verified equilibria in input order and the located events."""
 
-    channel: CircularChannel
+    channel: Channel
     friction: Friction
     control: Control
     results: list[StepResult]
@@ -111,8 +112,7 @@ class Path:
         out = {
             "kind": self.kind,
             "control": self.control.value,
-            "psi_deg": self.channel.psi_deg,
-            "eta": self.channel.eta,
+            **_channel_fields(self.channel),
             "mu_wall": self.friction.mu_wall,
             "mu_clamp": self.friction.mu_clamp,
             "steps": len(self.results),
@@ -133,6 +133,14 @@ class Path:
 
     def to_json(self, path) -> None:
         write_json(path, {"summary": self.summary(), "rows": self.rows()})
+
+
+def _channel_fields(channel: Channel) -> dict:
+    """The channel in a summary: its record, and the paper's psi_deg and eta on the circle."""
+    out: dict = {"channel": channel.record()}
+    if isinstance(channel, CircularChannel):
+        out.update(psi_deg=channel.psi_deg, eta=channel.eta)
+    return out
 
 
 def _stepper(channel, friction, control, discretisation, options) -> Stepper:
@@ -189,7 +197,7 @@ def _force_step(st, state, target, results, events, progress) -> tuple[StepperSt
 
 
 def load_unload(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     *,
     direction: str = "push",
@@ -255,8 +263,7 @@ class MaxInsertion:
             "F_max": self.F_max,
             "contact_at_protrusion": self.contact_at_protrusion,
             "direction": self.direction,
-            "psi_deg": self.path.channel.psi_deg,
-            "eta": self.path.channel.eta,
+            **_channel_fields(self.path.channel),
             "mu_wall": self.path.friction.mu_wall,
             "mu_clamp": self.path.friction.mu_clamp,
             "events": [e.to_dict() for e in self.path.events],
@@ -264,7 +271,7 @@ class MaxInsertion:
 
 
 def max_insertion(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     *,
     direction: str = "push",
@@ -300,7 +307,7 @@ def max_insertion(
 
 
 def displacement_history(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     dl_A: Sequence[float] | np.ndarray,
     *,
@@ -370,7 +377,7 @@ def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12)
 
 
 def sinusoid(
-    channel: CircularChannel,
+    channel: Channel,
     friction: Friction,
     *,
     amplitude: float = 0.3,

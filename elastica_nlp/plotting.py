@@ -47,7 +47,14 @@ _COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab
 
 
 def _params(p: Path, with_mu_wall: bool = True) -> str:
-    s = rf"$\psi$ = {p.channel.psi_deg:g}°, $\eta$ = {p.channel.eta:g}, $\mu_B$ = {p.friction.mu_clamp:g}"
+    from .channels import CircularChannel
+
+    ch = p.channel
+    if isinstance(ch, CircularChannel):
+        s = rf"$\psi$ = {ch.psi_deg:g}°, $\eta$ = {ch.eta:g}"
+    else:
+        s = ch.label
+    s += rf", $\mu_B$ = {p.friction.mu_clamp:g}"
     return s + (rf", $\mu_l$ = {p.friction.mu_wall:g}" if with_mu_wall else "")
 
 
@@ -104,7 +111,11 @@ def _event_points(p: Path, xkey: str, ykey: str) -> list[tuple[float, float, str
 
 
 def plot_cycle(
-    paths: Path | Sequence[Path], out_png: str | os.PathLike, *, title: str | None = None
+    paths: Path | Sequence[Path],
+    out_png: str | os.PathLike,
+    *,
+    title: str | None = None,
+    labels: Sequence[str] | None = None,
 ) -> FsPath:
     """F_A against Delta_l for load-unload cycles, like Figs 5 (push) and 6 (pull).
 
@@ -117,6 +128,8 @@ def plot_cycle(
         PNG file to write.
     title : str, optional
         Defaults to the figure number, direction and parameters.
+    labels : sequence of str, optional
+        Legend entry of each path (default: its wall friction mu_l).
 
     Returns
     -------
@@ -137,7 +150,7 @@ def plot_cycle(
         mu = p.friction.mu_wall
         ls = "--" if mu == 0 else "-"
         dl_max = p.meta.get("dl_max")
-        lab = rf"$\mu_l$ = {mu:g}"
+        lab = labels[k] if labels is not None else rf"$\mu_l$ = {mu:g}"
         if dl_max is not None and abs(p.meta.get("F_max", 0.0)) > 1e-6:
             sup = "T" if p.meta.get("direction") == "pull" else "C"
             lab += rf": $\Delta l_{{max}}^{{({sup})}}$ = {abs(dl_max):.4f}"

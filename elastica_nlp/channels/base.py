@@ -89,6 +89,32 @@ class Channel(ABC):
     def from_dict(cls, d: dict) -> Channel:
         """Build from :meth:`to_dict` output (validated)."""
 
+    def record(self) -> dict:
+        """What result files record of the channel: :meth:`to_dict`, or for a channel built from
+        Python callables its kind and label."""
+        try:
+            return self.to_dict()
+        except ChannelError:
+            return {"kind": self.kind, "label": self.label}
+
+    def columns(self) -> dict:
+        """The channel as flat scalar columns for CSV files (``channel`` = kind, then the numeric
+        parameters of :meth:`record`, nested keys joined by dots; arrays are left to the JSON)."""
+        out: dict = {"channel": self.kind}
+
+        def walk(prefix: str, d: dict) -> None:
+            for k, v in d.items():
+                if k == "kind":
+                    continue
+                key = f"{prefix}{k}"
+                if isinstance(v, dict):
+                    walk(key + ".", v)
+                elif isinstance(v, (int, float, str)) and not isinstance(v, bool):
+                    out[key] = v
+
+        walk("", self.record())
+        return out
+
     @property
     def label(self) -> str:
         """Short human-readable description for plots and reports."""

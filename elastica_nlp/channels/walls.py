@@ -203,6 +203,10 @@ class CurveWall(WallCurve):
             [r[0], r[1], r1[0] / speed, r1[1] / speed, kappa, dkappa, ddkappa, speed],
             ["u", "p"],
             ["x", "y", "tx", "ty", "kappa", "dkappa", "ddkappa", "speed"],
+            # a call node in the NLP graph instead of thousands of inlined instructions: Ipopt's
+            # exact Hessian is then built from the derivatives of this small function (seconds,
+            # not tens of seconds, for a spline or offset-curve wall)
+            {"never_inline": True},
         )
 
     def u_range_for(self, p) -> tuple[float, float]:
@@ -375,8 +379,8 @@ class ArcWall(WallCurve):
             "tx": ca.cos(u),
             "ty": ca.sin(u),
             "kappa": -1 / rho,
-            "dkappa": ca.SX(0),
-            "ddkappa": ca.SX(0),
+            "dkappa": 0.0,
+            "ddkappa": 0.0,
             "speed": rho,
         }
 
