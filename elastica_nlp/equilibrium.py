@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import check_bool, check_enum, check_instance, check_optional
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .nlp import PARAMETERS, EquilibriumProblem, get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
@@ -349,6 +350,13 @@ def _detect(
     return wall_mode, clamp_mode
 
 
+def check_inputs(channel: object, friction: object) -> tuple[CircularChannel, Friction]:
+    """The channel and friction objects every entry point takes, type-checked."""
+    check_instance("channel", channel, CircularChannel, "e.g. CircularChannel.from_degrees(150, 0.8)")
+    check_instance("friction", friction, Friction, "e.g. Friction(mu_wall=0.5, mu_clamp=1.0)")
+    return channel, friction  # type: ignore[return-value]
+
+
 def solve_equilibrium(
     channel: CircularChannel,
     friction: Friction,
@@ -389,17 +397,24 @@ def solve_equilibrium(
         Raise :class:`EquilibriumError` (default) when no verified equilibrium is found;
         with False the failed state is returned with ``success=False``.
     """
-    control = Control(control)
+    channel, friction = check_inputs(channel, friction)
+    check_instance("pattern", pattern, Pattern, "e.g. Pattern.free(), Pattern.point('outer')")
+    control = check_enum("control", control, Control)
     value = check_finite(
         "F_A" if control is Control.FORCE else "dl_A",
         value,
         "EI/r_o^2" if control is Control.FORCE else "r_o",
     )
-    reference = reference or Reference()
-    disc = discretisation or Discretisation()
-    opts = options or SolverOptions()
-    wall_mode = None if wall_mode is None else WallMode(wall_mode)
-    clamp_mode = None if clamp_mode is None else ClampMode(clamp_mode)
+    reference = check_optional("reference", reference, Reference) or Reference()
+    disc = check_optional("discretisation", discretisation, Discretisation) or Discretisation()
+    opts = (
+        check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)") or SolverOptions()
+    )
+    wall_mode = None if wall_mode is None else check_enum("wall_mode", wall_mode, WallMode)
+    clamp_mode = None if clamp_mode is None else check_enum("clamp_mode", clamp_mode, ClampMode)
+    if guess is not None:
+        check_instance("guess", guess, (StepResult, Guess))
+    raise_on_failure = check_bool("raise_on_failure", raise_on_failure)
     if control is Control.FORCE:
         if clamp_mode not in (None, ClampMode.STICK):
             raise ValueError(f"force control needs clamp B stuck, got clamp_mode={clamp_mode.value!r}")

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import check_callable, check_count, check_optional
 from .equilibrium import StepResult
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
@@ -140,7 +141,7 @@ def _stepper(channel, friction, control, discretisation, options) -> Stepper:
 
 
 def _direction_sign(direction: str) -> float:
-    if direction not in ("push", "pull"):
+    if not isinstance(direction, str) or direction not in ("push", "pull"):
         raise ValueError(f"direction must be 'push' (compression) or 'pull' (tension), got {direction!r}")
     return 1.0 if direction == "push" else -1.0
 
@@ -206,6 +207,7 @@ def load_unload(
     """
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
+    check_callable("progress", progress)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
     state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress)
@@ -316,11 +318,21 @@ def displacement_history(
     While B slips the rod moves as a rigid body and Delta_l_B follows Delta_l_A.
     ``on_step`` is called with the partial path after every sample (e.g. to save it).
     """
-    u = np.asarray(dl_A, dtype=float)
+    if isinstance(dl_A, (str, bytes, dict)):
+        raise TypeError(f"dl_A must be a 1-D sequence of input lengths [r_o], got {type(dl_A).__name__}")
+    try:
+        u = np.asarray(dl_A, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"dl_A must be a 1-D sequence of real input lengths [r_o], got {dl_A!r:.80}"
+        ) from None
     if u.ndim != 1 or u.size == 0:
         raise ValueError(f"dl_A must be a non-empty 1-D sequence of input lengths [r_o], got shape {u.shape}")
     if not np.all(np.isfinite(u)):
         raise ValueError("dl_A must contain finite input lengths [r_o] only, got NaN or infinity")
+    check_optional("state", state, StepperState, "from Stepper.init, Stepper.resume or a StepperError")
+    check_callable("progress", progress)
+    check_callable("on_step", on_step)
     st = _stepper(channel, friction, Control.DISPLACEMENT, discretisation, options)
     if state is None:
         state = st.init(float(u[0]) if u[0] == 0.0 else 0.0)
@@ -357,8 +369,7 @@ def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12)
         raise ValueError(f"amplitude must be > 0 [r_o], got {amplitude!r}")
     if cycles <= 0:
         raise ValueError(f"cycles must be > 0 [cycles], got {cycles!r}")
-    if isinstance(steps_per_quarter, bool) or not isinstance(steps_per_quarter, int) or steps_per_quarter < 1:
-        raise ValueError(f"steps_per_quarter must be an integer >= 1 [count], got {steps_per_quarter!r}")
+    steps_per_quarter = check_count("steps_per_quarter", steps_per_quarter, 1)
     n = int(round(4 * cycles * steps_per_quarter))
     t = np.linspace(0.0, cycles, n + 1)
     x = amplitude * np.sin(2 * np.pi * t)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+from ._validate import check_enum
 from .inputs import Wall
 
 __all__ = ["Contact", "Pattern", "WallMode", "ClampMode", "Control"]
@@ -57,7 +58,7 @@ class Pattern:
     wall: Wall | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "contact", Contact(self.contact))
+        object.__setattr__(self, "contact", check_enum("contact", self.contact, Contact))
         if self.contact is Contact.NONE:
             if self.wall is not None:
                 raise ValueError(f"a pattern without contact takes no wall, got wall={self.wall!r}")
@@ -66,7 +67,7 @@ class Pattern:
                 raise ValueError(
                     f"a {self.contact.value} contact needs a wall ('outer' or 'inner'), got None"
                 )
-            object.__setattr__(self, "wall", Wall(self.wall))
+            object.__setattr__(self, "wall", check_enum("wall", self.wall, Wall))
 
     @property
     def label(self) -> str:
@@ -80,8 +81,8 @@ class Pattern:
 
     @classmethod
     def point(cls, wall: Wall | str) -> Pattern:
-        return cls(Contact.POINT, Wall(wall))
+        return cls(Contact.POINT, check_enum("wall", wall, Wall))
 
     @classmethod
     def line(cls, wall: Wall | str) -> Pattern:
-        return cls(Contact.LINE, Wall(wall))
+        return cls(Contact.LINE, check_enum("wall", wall, Wall))

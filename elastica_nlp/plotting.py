@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ._validate import check_file_path, check_instance, check_positive
 from .paper import event_letter, output_phases, significant_events, sinusoid_times
 from .paths import Path
 
@@ -123,9 +124,17 @@ def plot_cycle(
     pathlib.Path
         The file written.
     """
-    paths = [paths] if isinstance(paths, Path) else list(paths)
+    if isinstance(paths, Path):
+        paths = [paths]
+    elif isinstance(paths, (list, tuple)):
+        paths = list(paths)
+    else:
+        check_instance("paths", paths, (Path, list, tuple), "results of load_unload")
     if not paths:
         raise ValueError("plot_cycle needs at least one path, got none")
+    for i, p in enumerate(paths):
+        check_instance(f"paths[{i}]", p, Path, "a result of load_unload")
+    check_file_path("out_png", out_png)
     fig = Figure(figsize=(9.0, 6.5), layout="constrained")
     ax = fig.add_subplot()
     pull = all(p.meta.get("direction") == "pull" for p in paths)
@@ -225,9 +234,12 @@ def plot_sinusoid(
     title : str, optional
         Defaults to the parameters and the output amplitudes.
     """
+    check_instance("path", path, Path, "a result of sinusoid")
+    check_file_path("out_png", out_png)
     amplitude = path.meta.get("amplitude") if amplitude is None else amplitude
     if amplitude is None:
         raise ValueError("plot_sinusoid needs the input amplitude [r_o]: pass amplitude=...")
+    amplitude = check_positive("amplitude", amplitude, "r_o")
     t = sinusoid_times(path, amplitude)
     uA, uB, F = path.column("dl_A"), path.column("dl_B"), path.column("F_A")
     phases = output_phases(path, t)

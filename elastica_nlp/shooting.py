@@ -6,7 +6,8 @@ friction conditions to zero with :func:`scipy.optimize.root`. Sign conventions a
 ``docs/model.md``: ``n = (Fx, Fy)`` is the force of the distal part on the proximal part,
 ``P = -n . t``, ``Q = -n . n_r``, ``n_r(theta) = (sin theta, -cos theta)``, and the wall pushes
 along ``eps * n_r``. This module deliberately imports nothing from the package except
-:mod:`elastica_nlp.inputs`, so that it stays an independent reference for the NLP solver.
+:mod:`elastica_nlp.inputs` (and the argument checks it uses), so that it stays an independent
+reference for the NLP solver.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import root
 
+from elastica_nlp._validate import check_instance
 from elastica_nlp.inputs import CircularChannel, Friction, Wall, check_finite
 
 __all__ = ["ShootingSolution", "shoot", "rod_state", "VALUE_KEYS"]
@@ -302,6 +304,10 @@ def shoot(
     ValueError
         On unknown mode strings, a missing wall, or a slipping clamp under force control.
     """
+    check_instance("channel", channel, CircularChannel, "e.g. CircularChannel.from_degrees(150, 0.8)")
+    check_instance("friction", friction, Friction, "e.g. Friction(mu_wall=0.5, mu_clamp=1.0)")
+    if guess is not None:
+        check_instance("guess", guess, dict, "values by name, e.g. a previous ShootingSolution.values")
     wall = _check_args(contact, wall, wall_mode, clamp_mode, control)
     value = check_finite("value", value, "EI/r_o^2 (force) or r_o (displacement)")
     slip_ref = check_finite("slip_ref", slip_ref, "r_o")

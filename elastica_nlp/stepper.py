@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from .equilibrium import Guess, Reference, StepResult, solve_equilibrium
-from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
+from ._validate import check_count, check_enum, check_instance, check_optional, check_positive
+from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
+from .inputs import MAX_NODES, CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 
 __all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
@@ -114,10 +115,17 @@ class Stepper:
         Geometry and friction coefficients.
     control : {'force', 'displacement'}
         The input is F_A [EI/r_o^2] or Delta_l_A [r_o].
+    discretisation : Discretisation, optional
+        The grid to start on (default 32 x 4); refined (nodes doubled, up to four times, at
+        most :data:`~elastica_nlp.inputs.MAX_NODES`) where the verification asks for it.
+    options : SolverOptions, optional
+        Ipopt and verification settings.
     event_xtol : float
         Tolerance on the input at which transitions are located.
     max_halvings : int
         Step halvings tried when a step does not converge before giving up.
+    max_events_per_step : int
+        Transitions one step may pass before it is reported as chattering.
     """
 
     def __init__(
@@ -132,9 +140,13 @@ class Stepper:
         max_halvings: int = 6,
         max_events_per_step: int = 16,
     ) -> None:
-        self.channel = channel
-        self.friction = friction
-        self.control = Control(control)
+        self.channel, self.friction = check_inputs(channel, friction)
+        self.control = check_enum("control", control, Control)
+        discretisation = check_optional("discretisation", discretisation, Discretisation)
+        options = check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)")
+        event_xtol = check_positive("event_xtol", event_xtol, "input units")
+        max_halvings = check_count("max_halvings", max_halvings, 0)
+        max_events_per_step = check_count("max_events_per_step", max_events_per_step, 1)
         if (
             self.control is Control.DISPLACEMENT
             and abs(friction.mu_clamp * math.tan(channel.psi / 2) - 1.0) < 1e-9
@@ -154,8 +166,8 @@ class Stepper:
         #: bound on the NLP solves one call of :meth:`step` may spend (retries, event location)
         self.max_solves_per_step = 400
         self._solves = 0
-        #: the grid is refined at most to four times the requested nodes
-        self.max_nodes = 4 * self.disc.nodes
+        #: the grid is refined at most to four times the requested nodes (and never past MAX_NODES)
+        self.max_nodes = min(4 * self.disc.nodes, MAX_NODES)
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
@@ -203,7 +215,7 @@ class Stepper:
             r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
-            and self.disc.nodes < self.max_nodes
+            and 2 * self.disc.nodes <= self.max_nodes
             and all(p.startswith("residual") for p in r.verification.problems)
             # a grid effect is a residual near the tolerance, not a wrong solution
             and r.verification.max_residual < 1e3 * self.opts.verify_tol
@@ -274,6 +286,7 @@ class Stepper:
     # -- stepping ------------------------------------------------------------------------
     def step(self, state: StepperState, target: float) -> StepOutcome:
         """Advance from ``state`` to input ``target``, locating every transition on the way."""
+        check_instance("state", state, StepperState, "from Stepper.init, Stepper.resume or a previous step")
         target = check_finite("input target", target)
         self._solves = 0
         try:

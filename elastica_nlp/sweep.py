@@ -12,6 +12,7 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 
+from ._validate import check_callable, check_count, check_instance, describe
 from .inputs import CircularChannel, Friction
 from .io import write_json
 from .paths import max_insertion
@@ -31,6 +32,12 @@ def grid_cases(
     direction: Iterable[str] = ("push",),
 ) -> list[dict]:
     """The Cartesian product of the given parameter values as a list of cases."""
+    for name, values in (
+        ("psi_deg", psi_deg), ("eta", eta), ("mu_wall", mu_wall), ("mu_clamp", mu_clamp),
+        ("direction", direction),
+    ):  # fmt: skip
+        if isinstance(values, (str, bytes, dict)) or not isinstance(values, Iterable):
+            raise TypeError(f"{name} must be an iterable of values, e.g. (150.0,), got {describe(values)}")
     return [
         {"psi_deg": p, "eta": e, "mu_wall": ml, "mu_clamp": mb, "direction": d}
         for p in psi_deg
@@ -79,14 +86,17 @@ def sweep_max_insertion(
     out : path, optional
         JSON file rewritten atomically after every finished case (partial results survive).
     """
-    for c in cases:
+    if isinstance(cases, (str, bytes, dict)) or not isinstance(cases, Sequence):
+        raise TypeError(f"cases must be a list of dicts (e.g. from grid_cases), got {describe(cases)}")
+    for i, c in enumerate(cases):
+        check_instance(f"cases[{i}]", c, dict, f"keys {', '.join(CASE_KEYS)}")
         missing = [k for k in CASE_KEYS if k not in c]
         if missing:
             raise ValueError(f"sweep case {c!r} lacks {', '.join(missing)}")
         CircularChannel.from_degrees(c["psi_deg"], c["eta"])  # validate before any work
         Friction(c["mu_wall"], c["mu_clamp"])
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1 [count], got {workers!r}")
+    workers = check_count("workers", workers, 1)
+    check_callable("progress", progress)
     rows: list[dict | None] = [None] * len(cases)
 
     def done(i: int, row: dict) -> None:

@@ -20,18 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from elastica_nlp.inputs import CircularChannel, check_finite
+from elastica_nlp._validate import check_finite, check_positive
+from elastica_nlp.inputs import CircularChannel
 
 __all__ = ["PhysicalSetup", "PAPER_BENCH"]
 
 _EI_UNIT = "N·m²"
 
 
-def _positive(name: str, value: object, unit: str) -> float:
-    v = check_finite(name, value, unit)
-    if v <= 0.0:
-        raise ValueError(f"{name} must be > 0 [{unit}], got {v!r}")
-    return v
+_positive = check_positive
 
 
 def _scaled(name: str, value: Any, factor: float, unit: str) -> Any:
@@ -182,7 +179,7 @@ class PhysicalSetup:
         return _scaled("q", q, self.distributed_scale, "dimensionless distributed force, q / (EI/r_o³)")
 
     def channel(self, psi_deg: float) -> CircularChannel:
-        """The dimensionless channel of this set-up with span angle ``psi_deg`` [deg], in (0, 360)."""
+        """The dimensionless channel of this set-up with span angle ``psi_deg`` [deg], in (0, 180)."""
         return CircularChannel.from_degrees(psi_deg, self.eta)
 
 

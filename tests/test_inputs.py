@@ -167,3 +167,40 @@ def test_wall_signs() -> None:
     assert Wall.OUTER.eps == 1
     assert Wall.INNER.eps == -1
     assert Wall("outer") is Wall.OUTER
+
+
+# --- issue 7: ranges that say why -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("psi_deg", [180.0, 181.0, 300.0])
+def test_span_angle_from_180_deg_is_refused_with_the_reason(psi_deg: float) -> None:
+    with pytest.raises(ValueError, match=r"^psi_deg must lie in \(0, 180\) \[deg\], got .*: the clamps hold"):
+        CircularChannel.from_degrees(psi_deg, 0.8)
+    with pytest.raises(ValueError, match=r"^psi must lie in \(0, 3\.14159\) \[rad\].*perpendicular"):
+        CircularChannel(psi=math.radians(psi_deg), eta=0.8)
+
+
+def test_channel_keeps_the_degrees_it_was_built_from() -> None:
+    ch = CircularChannel.from_degrees(120.0, 0.8)
+    assert ch.psi_deg == 120.0 and math.degrees(ch.psi) != 120.0  # 119.99999999999999
+    assert ch == CircularChannel(psi=math.radians(120.0), eta=0.8)  # equality by psi alone
+    assert CircularChannel(psi=1.0, eta=0.5).psi_deg == math.degrees(1.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(nodes=513), r"^nodes must be an integer in \[2, 512\] \[count\], got 513: finer grids"),
+        (dict(nodes=10**20), r"^nodes must be an integer in \[2, 512\]"),
+        (dict(substeps=33), r"^substeps must be an integer in \[1, 32\] \[count\], got 33"),
+    ],
+)
+def test_grid_has_a_practical_maximum(kwargs: dict[str, int], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        Discretisation(**kwargs)
+    assert Discretisation(nodes=512, substeps=32).nodes == 512
+
+
+def test_solver_options_print_level_is_ipopts() -> None:
+    with pytest.raises(ValueError, match=r"^print_level must be an integer in \[0, 12\]"):
+        SolverOptions(print_level=13)

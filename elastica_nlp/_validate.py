@@ -1,0 +1,147 @@
+"""Argument checks shared by every public entry point (house style point 2).
+
+Each check names the parameter, what it received and what it expected, and returns the value
+in its canonical Python type: numpy integer and float scalars are accepted wherever a Python
+``int`` or ``float`` is, and come back as ``int`` / ``float`` (so that they compare, hash and
+serialise like Python numbers). Numbers out of range or of the wrong kind raise ``ValueError``
+(as the input objects always have); an object of the wrong class where a channel, friction,
+discretisation, options object, pattern or path is expected raises ``TypeError``.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import os
+from enum import Enum
+from typing import Any, TypeVar
+
+import numpy as np
+
+__all__ = [
+    "check_finite",
+    "check_count",
+    "check_positive",
+    "check_instance",
+    "check_optional",
+    "check_enum",
+    "check_callable",
+    "check_bool",
+    "check_file_path",
+    "describe",
+]
+
+T = TypeVar("T")
+E = TypeVar("E", bound=Enum)
+
+
+def describe(value: object, width: int = 60) -> str:
+    """A short description of a received value for error messages: its type and its repr."""
+    text = repr(value)
+    if len(text) > width:
+        text = text[: width - 3] + "..."
+    return f"{type(value).__name__} {text}"
+
+
+def _is_bool(value: object) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
+def check_finite(name: str, value: object, unit: str = "dimensionless") -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real number.
+
+    Python and numpy integers and floats (and 0-d numeric arrays) are accepted; booleans,
+    strings, ``None`` and sequences are not.
+    """
+    if _is_bool(value) or isinstance(value, (str, bytes)) or not hasattr(value, "__float__"):
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+    if isinstance(value, np.ndarray) and value.ndim != 0:
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+    if isinstance(value, (complex, np.complexfloating)):
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {v!r}")
+    return v
+
+
+def check_positive(name: str, value: object, unit: str) -> float:
+    """A finite real number > 0, as a float."""
+    v = check_finite(name, value, unit)
+    if v <= 0:
+        raise ValueError(f"{name} must be > 0 [{unit}], got {v!r}")
+    return v
+
+
+def check_count(name: str, value: object, lo: int, hi: int | None = None, *, why: str = "") -> int:
+    """An integer in [lo, hi] (hi None: no upper bound), as a Python int.
+
+    Python and numpy integers are accepted; floats (even 24.0) and booleans are not, since a
+    count given as a float is most likely a mistake. ``why`` explains the upper bound.
+    """
+    rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+    if _is_bool(value):
+        raise ValueError(f"{name} must be an integer {rng} [count], got {value!r}")
+    try:
+        v = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        raise ValueError(f"{name} must be an integer {rng} [count], got {value!r}") from None
+    if v < lo or (hi is not None and v > hi):
+        tail = f": {why}" if why and hi is not None and v > hi else ""
+        raise ValueError(f"{name} must be an integer {rng} [count], got {v!r}{tail}")
+    return int(v)
+
+
+def check_instance(name: str, value: object, cls: type[T] | tuple[type, ...], hint: str = "") -> T:
+    """``value`` itself if it is an instance of ``cls``, else ``TypeError`` naming what was expected."""
+    if not isinstance(value, cls):
+        names = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
+        tail = f" ({hint})" if hint else ""
+        raise TypeError(f"{name} must be a {names}{tail}, got {describe(value)}")
+    return value  # type: ignore[return-value]
+
+
+def check_optional(name: str, value: object, cls: type[T], hint: str = "") -> T | None:
+    """None, or an instance of ``cls`` (no falsy stand-ins: ``{}`` is not "no options")."""
+    if value is None:
+        return None
+    return check_instance(name, value, cls, hint)
+
+
+def check_enum(name: str, value: object, enum: type[E]) -> E:
+    """A member of ``enum``, given as the member or its string value."""
+    if isinstance(value, enum):
+        return value
+    choices = ", ".join(repr(m.value) for m in enum)
+    if isinstance(value, str):
+        try:
+            return enum(value)
+        except ValueError:
+            pass
+    raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+
+
+def check_callable(name: str, value: object) -> Any:
+    """None or a callable (progress and step callbacks)."""
+    if value is not None and not callable(value):
+        raise TypeError(f"{name} must be callable or None, got {describe(value)}")
+    return value
+
+
+def check_bool(name: str, value: object) -> bool:
+    """A Python or numpy boolean, as a bool (not 0/1 or 'yes')."""
+    if not _is_bool(value):
+        raise TypeError(f"{name} must be True or False, got {describe(value)}")
+    return bool(value)
+
+
+def check_file_path(name: str, value: object) -> os.PathLike | str:
+    """A non-empty str or path-like naming a file (an empty string would mean the current folder)."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{name} must be a file path (str or os.PathLike), got {describe(value)}")
+    if os.fspath(value) == "":
+        raise ValueError(f"{name} must name a file, got an empty path")
+    return value
