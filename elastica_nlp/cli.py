@@ -326,7 +326,6 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
     channel, friction, disc = _inputs(args)
     dF = _positive("dF", args.dF, "EI/r_o^2")
     F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
-    t0 = time.perf_counter()
     m = max_insertion(
         channel,
         friction,
@@ -340,7 +339,7 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
     d = m.to_dict()
     for ev, e in zip(d["events"], m.path.events, strict=True):
         ev["letter"] = event_letter(e, friction.mu_wall)
-    d.update(quantity=f"Delta_l_max^({sup})", units=UNITS, seconds=time.perf_counter() - t0)
+    d.update(quantity=f"Delta_l_max^({sup})", units=UNITS)
     if args.bench:
         d["bench"] = _bench(dl_max=m.dl_max, F_max=None if m.dl_max is None else m.F_max)
     if args.out is not None:
@@ -405,7 +404,6 @@ def _cmd_cycle(args, progress: Progress) -> int:
         contact_at_protrusion=contact,
         energy_dissipated=p.input_work,
         dF=dF,
-        seconds=seconds,
     )
     if args.bench:
         s["bench"] = _bench(dl_max=dl_max, F_max=F_max, energy_dissipated=p.input_work)
@@ -477,7 +475,6 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
         phases=phases,
         stuck_time_fraction=stuck / duration if duration > 0 else None,
         steps_per_quarter=args.steps_per_quarter,
-        seconds=seconds,
     )
     if args.bench:
         s["bench"] = _bench(output_top=s["output_top"], output_valley=s["output_valley"], amplitude=amplitude)
@@ -527,7 +524,7 @@ def _cmd_paper(args, progress: Progress) -> int:
         progress=progress,
     )
     if args.json:
-        _print_json({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok, "timings_s": run.timings})
+        _print_json({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok})
     else:
         print(
             "Liu & Chen (2012): paper vs ours "

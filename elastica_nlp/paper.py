@@ -251,7 +251,8 @@ def threshold_amplitude(
     -------
     dict
         ``threshold`` (bracket midpoint), ``lo``, ``hi``, ``tol``, ``first_slip`` (the event
-        kind at which B first slipped at ``hi``) and ``evaluations`` (amplitude, moves, seconds).
+        kind at which B first slipped at ``hi``) and ``evaluations`` (amplitude, whether the output
+        moves, first slip). No timings: the same call gives the same dictionary.
     """
     lo = check_finite("lo", lo, "r_o")
     hi = check_finite("hi", hi, "r_o")
@@ -289,9 +290,7 @@ def threshold_amplitude(
         except _OutputMoved:
             moved = True
         dt = time.perf_counter() - t0
-        evaluations.append(
-            {"amplitude": a, "output_moves": moved, "first_slip": slip[0] if slip else None, "seconds": dt}
-        )
+        evaluations.append({"amplitude": a, "output_moves": moved, "first_slip": slip[0] if slip else None})
         if progress:
             progress(f"amplitude {a:.6f}: output {'moves' if moved else 'stays'} ({dt:.1f} s)")
         return moved
@@ -422,7 +421,10 @@ def format_table(rows: Sequence[Row]) -> str:
 # -- runs --------------------------------------------------------------------------------------
 @dataclass
 class PaperRun:
-    """What :func:`run_paper` computed: table rows, files written, timings [s], paths by name."""
+    """What :func:`run_paper` computed: table rows, files written, timings [s], paths by name.
+
+    The timings are for printing only; no result file contains them (files are reproducible).
+    """
 
     rows: list[Row] = field(default_factory=list)
     files: list[str] = field(default_factory=list)
@@ -708,7 +710,7 @@ def run_paper(
     write_csv(out / "paper_table.csv", [r.to_dict() for r in run.rows])
     write_json(
         out / "paper_table.json",
-        {"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok, "timings_s": run.timings, "units": UNITS},
+        {"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok, "units": UNITS},
     )
     run.files += [str(out / f"paper_table.{ext}") for ext in ("txt", "csv", "json")]
     return run

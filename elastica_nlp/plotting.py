@@ -8,6 +8,7 @@ points carry the paper's letters (a, b, c, ...) where the paper names them.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Sequence
@@ -18,10 +19,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ._validate import check_file_path, check_instance, check_positive
+from .io import atomic_write_bytes
 from .paper import event_letter, output_phases, significant_events, sinusoid_times
 from .paths import Path
 
-__all__ = ["plot_cycle", "plot_sinusoid", "LETTER_KEY"]
+__all__ = ["plot_cycle", "plot_sinusoid", "save_png", "LETTER_KEY"]
 
 #: What the paper's letters mean (Section 4).
 LETTER_KEY = {
@@ -52,15 +54,14 @@ def _params(p: Path, with_mu_wall: bool = True) -> str:
     return s + (rf", $\mu_l$ = {p.friction.mu_wall:g}" if with_mu_wall else "")
 
 
-def _save(fig: Figure, out_png: str | os.PathLike) -> FsPath:
-    """Render with Agg and write atomically (a reader never sees half a PNG)."""
-    out = FsPath(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
+def save_png(fig: Figure, out_png: str | os.PathLike) -> FsPath:
+    """Render ``fig`` with Agg and write it atomically (a reader never sees half a PNG), with
+    the same permissions as every other result file (:func:`elastica_nlp.io.atomic_write_bytes`)."""
+    out_png = check_file_path("out_png", out_png)
     FigureCanvasAgg(fig)
-    fig.savefig(tmp, dpi=130, format="png")
-    os.replace(tmp, out)
-    return out
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=130, format="png")
+    return atomic_write_bytes(out_png, buf.getvalue())
 
 
 def _label_points(ax, pts: Sequence[tuple], *, colour: str = "black", px: float = 14.0) -> None:
@@ -214,7 +215,7 @@ def plot_cycle(
         title or f"Load-unload cycle, {what} input force (cf. Fig. {fig_no}): {_params(paths[0], False)}",
         fontsize=11,
     )
-    return _save(fig, out_png)
+    return save_png(fig, out_png)
 
 
 def plot_sinusoid(
@@ -322,4 +323,4 @@ def plot_sinusoid(
     fig.suptitle(
         title or f"Sinusoidal input (cf. Fig. 7): a = {amplitude:g} $r_o$, {_params(path)}", fontsize=12
     )
-    return _save(fig, out_png)
+    return save_png(fig, out_png)

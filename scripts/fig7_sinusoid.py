@@ -110,9 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stem = args.out / "fig7_table"
     atomic_write_text(f"{stem}.txt", table + "\n")
     write_csv(f"{stem}.csv", [r.to_dict() for r in run.rows])
-    write_json(
-        f"{stem}.json", {"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok, "timings_s": run.timings}
-    )
+    write_json(f"{stem}.json", {"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok})
     print(f"Fig. 7 (psi = 150 deg, eta = 0.8, mu_B = 1, mu_l = {args.mu_wall:g}): paper vs ours")
     print(table)
     print(f"\n{time.perf_counter() - t0:.1f} s; wrote {', '.join(run.files)} and {stem}.{{txt,csv,json}}")

@@ -27,12 +27,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from elastica_nlp.io import write_csv, write_json
 from elastica_nlp.paper import PAPER, UNITS
+from elastica_nlp.plotting import save_png
 from elastica_nlp.sweep import sweep_max_insertion
 
 #: The three figures: fixed parameters and the one that varies between curves.
@@ -303,12 +303,7 @@ def plot(rows_by_key: dict, figs: Sequence[str], out_png: Path, mu_max: float) -
         r"$\mu_B$ (Liu & Chen 2012, Section 6)",
         fontsize=12,
     )
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_png.with_name(f".{out_png.name}.tmp")
-    FigureCanvasAgg(fig_)
-    fig_.savefig(tmp, dpi=130, format="png")
-    tmp.replace(out_png)
-    return out_png
+    return save_png(fig_, out_png)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -410,7 +405,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             "errors": len(errors),
             "checks": checks,
             "exit_ok": ok_a and ok_b,
-            "timings_s": {"sweep": t_sweep, "total": t_total},
             "workers": args.workers,
             "units": {**UNITS, "dl_max": "r_o", "mu": "dimensionless"},
             "files": [f"{stem}.csv", f"{stem}.json", str(png), str(args.out / "fig9_11_sweep.json")],
