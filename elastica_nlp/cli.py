@@ -7,10 +7,13 @@ Subcommands::
     elastica-nlp sinusoid      [--amplitude 0.3] [--cycles 2] [--json] [--out DIR]
     elastica-nlp paper         [--out results]
 
-with the common options ``--psi-deg`` (150), ``--eta`` (0.8), ``--mu-wall`` (0.5),
-``--mu-clamp`` (1.0), ``--nodes``, ``--substeps`` and ``--quiet``. All quantities are
-dimensionless (Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o);
-``--bench`` adds mm, N and mJ for the paper's Section 5 bench.
+``max-insertion``, ``cycle`` and ``sinusoid`` take the channel and friction options
+``--psi-deg`` (150, in (0, 180)), ``--eta`` (0.8), ``--mu-wall`` (0.5), ``--mu-clamp`` (1.0) and
+``--config FILE.json``; every command takes ``--nodes``, ``--substeps`` and ``--quiet``
+(``paper`` uses the paper's parameters). Options must be spelled out in full (no
+abbreviations: ``--psi`` is an error, not ``--psi-deg``). All quantities are dimensionless
+(Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o); ``--bench``
+adds mm, N and mJ for the paper's Section 5 bench.
 
 Progress goes to stderr unless ``--quiet``; results to stdout. Exit status: 0 success,
 1 computation failed (or, for ``paper``, a result disagrees with the paper), 2 bad input.
@@ -22,15 +25,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path as FsPath
 
-from . import __version__
+from ._validate import check_count, check_positive
+from ._version import __version__
 from .config import load_config
 from .equilibrium import EquilibriumError
-from .inputs import CircularChannel, Discretisation, Friction, check_finite
+from .inputs import MAX_NODES, MAX_SUBSTEPS, CircularChannel, Discretisation, Friction
 from .io import clean, write_json
 from .paper import (
     UNITS,
@@ -42,7 +48,7 @@ from .paper import (
     sinusoid_times,
     write_paths_csv,
 )
-from .paths import Path, load_unload, max_insertion, sinusoid
+from .paths import Path, load_unload, max_insertion, sinusoid, sinusoid_samples
 from .patterns import Contact, Control
 from .stepper import StepperError
 from .units import PAPER_BENCH
@@ -52,33 +58,31 @@ __all__ = ["main", "build_parser"]
 PROG = "elastica-nlp"
 Progress = Callable[[str], None] | None
 
-# parameter names used in the package's ValueError messages -> the option that sets them
-_FLAGS = {
-    "psi_deg": "--psi-deg",
-    "eta": "--eta",
-    "mu_wall": "--mu-wall",
-    "mu_clamp": "--mu-clamp",
-    "nodes": "--nodes",
-    "substeps": "--substeps",
-    "dF": "--dF",
-    "F_limit": "--F-limit",
-    "amplitude": "--amplitude",
-    "cycles": "--cycles",
-    "steps_per_quarter": "--steps-per-quarter",
-    "save_every": "--save-every",
-    "threshold_tol": "--threshold-tol",
-}
-
 
 class _UsageError(Exception):
     pass
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that raises instead of exiting, so that :func:`main` prints one line and returns."""
+    """argparse that raises instead of exiting, so that :func:`main` prints one line and returns.
+
+    Abbreviations are off (``allow_abbrev=False``): ``--psi 160`` is an error rather than a
+    silent ``--psi-deg``, which ``--config`` would then have overridden unnoticed.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # type: ignore[override]
         raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _out_dir(text: str) -> FsPath:
+    """``--out``: a folder name; the empty string is refused (it would mean the current folder)."""
+    if text.strip() == "":
+        raise argparse.ArgumentTypeError("must name a folder, got '' (write --out . for the current folder)")
+    return FsPath(text)
 
 
 # -- parser ----------------------------------------------------------------------------------
@@ -88,21 +92,23 @@ def _add_numerics(p: argparse.ArgumentParser) -> None:
         "--nodes",
         type=int,
         default=None,
-        help=f"shooting intervals per rod segment (default {Discretisation().nodes})",
+        help=f"shooting intervals per rod segment, 2..{MAX_NODES} (default {Discretisation().nodes})",
     )
     g.add_argument(
         "--substeps",
         type=int,
         default=None,
-        help=f"RK4 steps per shooting interval (default {Discretisation().substeps})",
+        help=f"RK4 steps per shooting interval, 1..{MAX_SUBSTEPS} (default {Discretisation().substeps})",
     )
     g.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
 
 
 def _add_physics(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("channel and friction (dimensionless)")
-    g.add_argument("--psi-deg", type=float, default=150.0, help="span angle psi [deg] (default 150)")
-    g.add_argument("--eta", type=float, default=0.8, help="radius ratio r_i/r_o [-] (default 0.8)")
+    g.add_argument(
+        "--psi-deg", type=float, default=150.0, help="span angle psi [deg], in (0, 180) (default 150)"
+    )
+    g.add_argument("--eta", type=float, default=0.8, help="radius ratio r_i/r_o [-], in (0, 1) (default 0.8)")
     g.add_argument("--mu-wall", type=float, default=0.5, help="wall friction mu_l [-] (default 0.5)")
     g.add_argument("--mu-clamp", type=float, default=1.0, help="friction at clamp B, mu_B [-] (default 1.0)")
     g.add_argument(
@@ -134,6 +140,16 @@ def _add_force(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_out(p: argparse.ArgumentParser, files: str) -> None:
+    p.add_argument(
+        "--out",
+        type=_out_dir,
+        default=None,
+        metavar="DIR",
+        help=f"write {files} here (checked before the computation starts)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``elastica-nlp`` (subcommands max-insertion, cycle, sinusoid, paper)."""
     parser = _Parser(
@@ -142,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(2012). Dimensionless: lengths / r_o, forces / (EI/r_o^2).",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser(
         "max-insertion",
@@ -151,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_force(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    p.add_argument("--out", type=FsPath, default=None, help="also write max_insertion_<direction>.json/.csv")
+    _add_out(p, "max_insertion_<direction>.json/.csv")
     _add_physics(p)
     p.set_defaults(func=_cmd_max_insertion)
 
@@ -162,23 +178,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_force(p)
     p.add_argument("--json", action="store_true", help="print the JSON summary instead of text")
-    p.add_argument("--out", type=FsPath, default=None, help="write cycle_<direction>.csv/.json/.png here")
+    _add_out(p, "cycle_<direction>.csv/.json/.png")
     _add_physics(p)
     p.set_defaults(func=_cmd_cycle)
 
     p = sub.add_parser(
         "sinusoid",
         help="sinusoidal input Delta_l_A = a sin(2 pi t) (Fig. 7)",
-        description="Displacement-controlled sinusoidal input at A; the output end B lags behind.",
+        description="Displacement-controlled sinusoidal input at A; the output end B lags behind. Every "
+        "reversal (t = 1/4, 3/4, ...) up to --cycles and the end point t = cycles are samples.",
     )
     p.add_argument("--amplitude", type=float, default=0.3, help="input amplitude a [r_o] (default 0.3)")
-    p.add_argument("--cycles", type=float, default=2.0, help="number of periods (default 2)")
+    p.add_argument("--cycles", type=float, default=2.0, help="number of periods, > 0 (default 2)")
     p.add_argument(
         "--steps-per-quarter", type=int, default=12, help="samples per quarter period (default 12)"
     )
     p.add_argument("--save-every", type=int, default=5, help="rewrite the CSV every N samples (default 5)")
     p.add_argument("--json", action="store_true", help="print the JSON summary instead of text")
-    p.add_argument("--out", type=FsPath, default=None, help="write sinusoid.csv/.json/.png here")
+    _add_out(p, "sinusoid.csv/.json/.png")
     _add_physics(p)
     p.set_defaults(func=_cmd_sinusoid)
 
@@ -186,9 +203,16 @@ def build_parser() -> argparse.ArgumentParser:
         "paper",
         help="reproduce the paper's key results and print 'quantity | paper | ours | difference'",
         description="Figs 5-7, the four Delta_l_max, the threshold amplitude and two cases of Section 6, "
-        "with the paper's parameters; writes CSV, JSON and PNG files to --out.",
+        "with the paper's parameters (so no channel, friction or --config options); writes CSV, JSON and "
+        "PNG files to --out.",
     )
-    p.add_argument("--out", type=FsPath, default=FsPath("results"), help="output folder (default ./results)")
+    p.add_argument(
+        "--out",
+        type=_out_dir,
+        default=FsPath("results"),
+        metavar="DIR",
+        help="output folder (default ./results)",
+    )
     p.add_argument(
         "--dF", type=float, default=0.1, help="force increment of Figs 5-6 [EI/r_o^2] (default 0.1)"
     )
@@ -205,6 +229,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_numerics(p)
     p.set_defaults(func=_cmd_paper)
     return parser
+
+
+def _options(parser: argparse.ArgumentParser, command: str) -> dict[str, str]:
+    """dest -> long option of ``command`` (e.g. 'psi_deg' -> '--psi-deg')."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    out = {}
+    for action in sub.choices[command]._actions:
+        longs = [o for o in action.option_strings if o.startswith("--")]
+        if longs:
+            out[action.dest] = longs[0]
+    return out
 
 
 # -- helpers ---------------------------------------------------------------------------------
@@ -228,23 +263,38 @@ def _inputs(args) -> tuple[CircularChannel, Friction, Discretisation | None]:
     return channel, friction, disc
 
 
-def _positive(name: str, value: float, unit: str) -> float:
-    v = check_finite(name, value, unit)
-    if v <= 0:
-        raise ValueError(f"{name} must be > 0 [{unit}], got {v!r}")
-    return v
+_positive = check_positive
 
 
 def _count(name: str, value: int, lo: int = 1) -> int:
-    if value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo} [count], got {value!r}")
-    return value
+    return check_count(name, value, lo)
 
 
-def _with_flag(msg: str) -> str:
+def _with_source(msg: str, args: argparse.Namespace | None) -> str:
+    """Add where the offending value came from: the option, or the key of the config file."""
     head = msg.split(" ", 1)[0]
-    flag = _FLAGS.get(head)
+    if args is None or not getattr(args, "command", None) or msg.startswith("config file"):
+        return msg
+    from_config = getattr(args, "_from_config", {})
+    if head in from_config:
+        return f"{msg} (key {head!r} in config file {str(args.config)!r})"
+    flag = _options(build_parser(), args.command).get(head)
     return f"{msg} (option {flag})" if flag else msg
+
+
+def _prepare_out(out: FsPath | None) -> None:
+    """Check before any computation that results can be written to ``out`` (create it)."""
+    if out is None:
+        return
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".elastica-nlp-probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}") from None
 
 
 def _one_line(msg: object) -> str:
@@ -326,6 +376,7 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
     channel, friction, disc = _inputs(args)
     dF = _positive("dF", args.dF, "EI/r_o^2")
     F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
+    _prepare_out(args.out)
     m = max_insertion(
         channel,
         friction,
@@ -375,6 +426,7 @@ def _cmd_cycle(args, progress: Progress) -> int:
     dF = _positive("dF", args.dF, "EI/r_o^2")
     F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
     stem = None if args.out is None else args.out / f"cycle_{args.direction}"
+    _prepare_out(args.out)
     t0 = time.perf_counter()
     try:
         p = load_unload(
@@ -434,10 +486,10 @@ def _cmd_cycle(args, progress: Progress) -> int:
 def _cmd_sinusoid(args, progress: Progress) -> int:
     channel, friction, disc = _inputs(args)
     amplitude = _positive("amplitude", args.amplitude, "r_o")
-    _positive("cycles", args.cycles, "cycles")
-    _count("steps_per_quarter", args.steps_per_quarter)
+    sinusoid_samples(args.cycles, args.steps_per_quarter)  # checks cycles and steps_per_quarter
     every = _count("save_every", args.save_every)
     out = args.out
+    _prepare_out(out)
     csv = None if out is None else out / "sinusoid.csv"
     calls = [0]
 
@@ -513,6 +565,7 @@ def _cmd_paper(args, progress: Progress) -> int:
     dF = _positive("dF", args.dF, "EI/r_o^2")
     tol = _positive("threshold_tol", args.threshold_tol, "r_o")
     _count("steps_per_quarter", args.steps_per_quarter)
+    _prepare_out(args.out)
     run = run_paper(
         args.out,
         dF=dF,
@@ -543,22 +596,30 @@ def _cmd_paper(args, progress: Progress) -> int:
     return 0
 
 
-def _apply_config(args: argparse.Namespace, argv: list[str]) -> None:
-    """Set options from ``--config``, except those given explicitly on the command line."""
+def _apply_config(args: argparse.Namespace, argv: list[str], parser: argparse.ArgumentParser) -> None:
+    """Set options from ``--config``, except those given explicitly on the command line.
+
+    Abbreviations are off, so an option given on the command line is one of the exact option
+    strings in ``argv`` (``--eta 0.5`` or ``--eta=0.5``). The keys taken from the file are
+    remembered, so that an error about one of them names the file and the key, not the option.
+    """
     cfg = load_config(args.config)
+    flags = _options(parser, args.command)
     given = {tok.split("=", 1)[0] for tok in argv if tok.startswith("--")}
+    args._from_config = {}
     for key, value in cfg.items():
-        flag = _FLAGS.get(key, "--" + key.replace("_", "-"))
-        if not hasattr(args, key):
+        if key not in flags:
             raise ValueError(f"config file {str(args.config)!r}: {key} does not apply to '{args.command}'")
-        if flag not in given:
+        if flags[key] not in given:
             setattr(args, key, value)
+            args._from_config[key] = str(args.config)
 
 
 # -- entry point -------------------------------------------------------------------------------
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``elastica-nlp`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -569,10 +630,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = None if args.quiet else _progress
     try:
         if getattr(args, "config", None) is not None:
-            _apply_config(args, list(sys.argv[1:] if argv is None else argv))
+            _apply_config(args, argv, parser)
         return args.func(args, progress)
     except ValueError as exc:
-        print(f"{PROG}: error: {_one_line(_with_flag(str(exc)))}", file=sys.stderr)
+        print(f"{PROG}: error: {_one_line(_with_source(str(exc), args))}", file=sys.stderr)
         return 2
     except (StepperError, EquilibriumError) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)

@@ -34,6 +34,9 @@ CONFIG_KEYS: dict[str, tuple[type, str]] = {
 }
 
 
+_KIND_NAMES = {float: "a number", int: "an integer", str: "a string"}
+
+
 def load_config(path: str | os.PathLike) -> dict:
     """Read and type-check a JSON configuration file; raise ``ValueError`` naming file and key."""
     p = Path(path)
@@ -41,6 +44,11 @@ def load_config(path: str | os.PathLike) -> dict:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"config file {str(p)!r} cannot be read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"config file {str(p)!r} is not a JSON text file (not UTF-8: byte {exc.object[exc.start]:#04x} "
+            f"at offset {exc.start})"
+        ) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -66,7 +74,7 @@ def load_config(path: str | os.PathLike) -> dict:
         )
         if not ok:
             raise ValueError(
-                f"config file {str(p)!r}: {key} must be a {kind.__name__} [{unit}], got {value!r}"
+                f"config file {str(p)!r}: {key} must be {_KIND_NAMES[kind]} [{unit}], got {value!r}"
             )
         if kind is float and not math.isfinite(value):
             raise ValueError(f"config file {str(p)!r}: {key} must be finite [{unit}], got {value!r}")

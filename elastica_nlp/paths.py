@@ -27,6 +27,7 @@ __all__ = [
     "displacement_history",
     "sinusoid",
     "sinusoid_input",
+    "sinusoid_samples",
     "ROW_COLUMNS",
 ]
 
@@ -360,18 +361,40 @@ def displacement_history(
     return path
 
 
-def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
-    """Delta_l_A(t) = amplitude sin(2 pi t), t in [0, cycles], sampled so that every reversal
-    (t = 1/4, 3/4, ...) is a sample."""
-    amplitude = check_finite("amplitude", amplitude, "r_o")
+def sinusoid_samples(cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
+    """Times t [input periods] at which a sinusoid over [0, ``cycles``] is sampled.
+
+    Every quarter period gets ``steps_per_quarter`` equal intervals, so every reversal
+    (t = 1/4, 3/4, ...) and every zero inside [0, cycles] is a sample; a last partial quarter gets
+    as many intervals as keep them no longer than a full quarter's (at least one), and the end
+    point t = cycles is always the last sample. So any cycles > 0 gives at least two samples.
+    """
     cycles = check_finite("cycles", cycles, "cycles")
-    if amplitude <= 0:
-        raise ValueError(f"amplitude must be > 0 [r_o], got {amplitude!r}")
     if cycles <= 0:
         raise ValueError(f"cycles must be > 0 [cycles], got {cycles!r}")
-    steps_per_quarter = check_count("steps_per_quarter", steps_per_quarter, 1)
-    n = int(round(4 * cycles * steps_per_quarter))
-    t = np.linspace(0.0, cycles, n + 1)
+    spq = check_count("steps_per_quarter", steps_per_quarter, 1)
+    quarters = 4.0 * cycles
+    whole = math.floor(quarters + 1e-9)  # a float such as 4 * 0.75 may fall an ulp short
+    rest = quarters - whole
+    if rest < 1e-9:
+        rest = 0.0  # the end is a quarter point, up to round-off
+    # full quarters: t = i / (4 spq), i = 0 .. whole * spq (the quarter points are exact)
+    t = np.arange(whole * spq + 1) / (4.0 * spq)
+    if rest > 0.0:
+        m = math.ceil(rest * spq - 1e-9)
+        t = np.concatenate([t, (whole + rest * np.arange(1, m + 1) / m) / 4.0])
+    t[-1] = cycles
+    return t
+
+
+def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
+    """Delta_l_A(t) = amplitude sin(2 pi t) [r_o] at the times :func:`sinusoid_samples` gives:
+    every reversal (t = 1/4, 3/4, ...) inside [0, cycles] and the end point are samples, and the
+    extremes and zeros at quarter points are exact."""
+    amplitude = check_finite("amplitude", amplitude, "r_o")
+    if amplitude <= 0:
+        raise ValueError(f"amplitude must be > 0 [r_o], got {amplitude!r}")
+    t = sinusoid_samples(cycles, steps_per_quarter)
     x = amplitude * np.sin(2 * np.pi * t)
     # exact zeros and extremes at the quarter points
     q = np.round(t * 4, 12)
@@ -394,7 +417,7 @@ def sinusoid(
 ) -> Path:
     """Sinusoidal input Delta_l_A = amplitude sin(2 pi t) (Fig. 7); the output Delta_l_B lags."""
     u = sinusoid_input(amplitude, cycles, steps_per_quarter)
-    t = np.linspace(0.0, cycles, u.size)
+    t = sinusoid_samples(cycles, steps_per_quarter)
     path = displacement_history(
         channel,
         friction,

@@ -71,7 +71,7 @@ def _stats(xs: Sequence[float]) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--out", type=Path, default=Path("results/benchmark"), help="output folder")
     ap.add_argument("--dF", type=float, default=0.1, help="force increment of the path [EI/r_o^2]")
     ap.add_argument("--max-states", type=int, default=None, help="benchmark only the first N states")

@@ -29,7 +29,7 @@ from elastica_nlp.paper import (
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--out", type=Path, default=Path("results/fig5_fig6"), help="output folder")
     ap.add_argument("--dF", type=float, default=0.1, help="force increment [EI/r_o^2] (paper: 0.1)")
     ap.add_argument(

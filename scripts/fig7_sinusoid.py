@@ -36,7 +36,7 @@ from elastica_nlp.paper import threshold_amplitude as find_threshold
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--out", type=Path, default=Path("results/fig7"), help="output folder")
     ap.add_argument("--amplitude", type=float, default=0.3, help="input amplitude a [r_o] (paper: 0.3)")
     ap.add_argument("--cycles", type=float, default=2.0, help="periods (paper: 2)")

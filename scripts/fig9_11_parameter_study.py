@@ -307,7 +307,7 @@ def plot(rows_by_key: dict, figs: Sequence[str], out_png: Path, mu_max: float) -
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--out", type=Path, default=Path("results/fig9_11"), help="output folder")
     ap.add_argument("--workers", type=int, default=2, help="processes (1: serial)")
     ap.add_argument("--points", type=int, default=7, help="grid values of mu_B from 0 to --mu-max")

@@ -19,7 +19,7 @@ from elastica_nlp.paper import add_script_options, format_table, run_paper, scri
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     ap.add_argument("--dF", type=float, default=0.1, help="force increment of Figs 5-6 [EI/r_o^2]")
     ap.add_argument("--steps-per-quarter", type=int, default=12, help="Fig. 7 samples per quarter period")

@@ -149,3 +149,202 @@ def test_sinusoid_fig7(capsys, tmp_path) -> None:
         rows = list(csv.DictReader(fh))
     assert float(rows[-1]["t"]) == pytest.approx(2.0)
     assert json.loads((tmp_path / "sinusoid.json").read_text())["output_top"] == d["output_top"]
+
+
+# -- issue 7, item 5: options that mean what they say ------------------------------------------
+def _no_computation(monkeypatch):
+    """Make any computation fail loudly: input problems must be found before it starts."""
+    import elastica_nlp.cli as cli
+
+    def boom(*a, **k):
+        raise AssertionError("the computation started")
+
+    for name in ("max_insertion", "load_unload", "sinusoid", "run_paper"):
+        monkeypatch.setattr(cli, name, boom)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["max-insertion", "--psi", "160"], "unrecognized arguments: --psi 160"),
+        (["max-insertion", "--mu-w", "0.1"], "unrecognized arguments: --mu-w"),
+        (["cycle", "--dir", "pull"], "unrecognized arguments: --dir"),
+        (["sinusoid", "--amp", "0.2"], "unrecognized arguments: --amp"),
+        (["paper", "--no-sin"], "unrecognized arguments: --no-sin"),
+    ],
+)
+def test_abbreviated_options_are_errors(capsys, monkeypatch, argv, needle):
+    """With abbreviations '--psi 160' was taken for --psi-deg and then silently overridden by
+    --config; now it is an error."""
+    _no_computation(monkeypatch)
+    rc, out, err = run(capsys, *argv)
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_abbreviation_with_config_is_an_error(tmp_path, capsys, monkeypatch):
+    _no_computation(monkeypatch)
+    cfg = tmp_path / "run.json"
+    cfg.write_text(json.dumps({"psi_deg": 120}))
+    rc, _, err = run(capsys, "max-insertion", "--config", str(cfg), "--psi", "160")
+    assert rc == 2 and "--psi 160" in err
+
+
+def test_scripts_refuse_abbreviations(capsys):
+    import runpy
+    from pathlib import Path
+
+    main_ = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "fig9_11_parameter_study.py"),
+                           run_name="x")["main"]  # fmt: skip
+    with pytest.raises(SystemExit) as exc:
+        main_(["--work", "1"])
+    assert exc.value.code == 2 and "--work" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--nodes", "100000"], "nodes must be an integer in [2, 512] [count], got 100000"),
+        (["--nodes", "100000000000000000000"], "nodes must be an integer in [2, 512]"),
+        (["--nodes", "1e20"], "invalid int value: '1e20'"),
+        (["--substeps", "65"], "substeps must be an integer in [1, 32]"),
+        (["--substeps", "0"], "substeps must be an integer in [1, 32]"),
+    ],
+)
+def test_grid_is_bounded_with_a_clear_message(capsys, monkeypatch, argv, needle):
+    _no_computation(monkeypatch)
+    rc, _, err = run(capsys, "max-insertion", *argv)
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("psi", ["180", "300", "359"])
+def test_span_angle_of_180_deg_or_more_is_refused_with_the_reason(capsys, monkeypatch, psi):
+    _no_computation(monkeypatch)
+    rc, _, err = run(capsys, "max-insertion", "--psi-deg", psi)
+    assert rc == 2
+    assert (
+        "psi_deg must lie in (0, 180) [deg]" in err and "perpendicular" in err and "(option --psi-deg)" in err
+    )
+
+
+def test_span_angle_range_in_the_library():
+    import math
+
+    from elastica_nlp import CircularChannel
+
+    for bad in (math.pi, 4.0):
+        with pytest.raises(ValueError, match=r"psi must lie in \(0, 3\.14159\) \[rad\].*180 deg"):
+            CircularChannel(psi=bad, eta=0.8)
+    assert CircularChannel.from_degrees(179.9, 0.8).psi < math.pi
+
+
+def test_span_angle_echoed_as_given(capsys):
+    """120 deg is written as 120, not as degrees(radians(120)) = 119.99999999999999."""
+    rc, out, _ = run(capsys, "max-insertion", "--psi-deg", "120", "--mu-clamp", "0.3", "--json", "-q")
+    assert rc == 0
+    assert '"psi_deg": 120.0' in out and json.loads(out)["psi_deg"] == 120.0
+
+
+def test_sinusoid_samples_include_every_reversal_and_the_end():
+    import numpy as np
+
+    from elastica_nlp.paths import sinusoid_input, sinusoid_samples
+
+    t = sinusoid_samples(1.1, 12)
+    assert {0.25, 0.75} <= set(t.tolist()) and t[-1] == 1.1 and np.all(np.diff(t) > 0)
+    assert np.max(np.diff(t)) <= 1 / 48 + 1e-15  # never coarser than the requested sampling
+    x = sinusoid_input(0.3, 1.1, 12)
+    assert x[t.tolist().index(0.25)] == 0.3 and x[t.tolist().index(0.75)] == -0.3
+    assert x[-1] == pytest.approx(0.3 * np.sin(2 * np.pi * 1.1), abs=1e-15)
+    short = sinusoid_samples(0.01, 12)
+    assert short.tolist() == [0.0, 0.01]  # the end point is a sample, however short the run
+    assert len(sinusoid_samples(2.0, 12)) == 97  # the paper's 2 cycles: 48 per period, as before
+
+
+def test_sinusoid_short_run_computes_its_end_point(capsys, tmp_path):
+    """--cycles 0.01 used to compute only the start (t = 0) and exit 0."""
+    rc, out, err = run(capsys, "sinusoid", "--cycles", "0.01", "--json", "--out", str(tmp_path), "-q")
+    assert rc == 0, err
+    with open(tmp_path / "sinusoid.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and float(rows[-1]["t"]) == 0.01
+    assert float(rows[-1]["dl_A"]) == pytest.approx(
+        0.3 * __import__("math").sin(2 * __import__("math").pi * 0.01)
+    )
+
+
+def test_sinusoid_reversal_inside_a_fractional_cycle(capsys):
+    rc, out, err = run(capsys, "sinusoid", "--cycles", "0.3", "--steps-per-quarter", "2", "--json", "-q")
+    assert rc == 0, err
+    d = json.loads(out)
+    # the reversal at t = 1/4 is a sample (it was skipped: samples t = 0, 0.15, 0.3)
+    assert [lm["reversal_input"] for lm in d["lost_motion"]] == [0.3]
+    assert d["phases"][-1]["end"] == pytest.approx(0.3, abs=1e-12)  # t recovered by arcsin
+
+
+@pytest.mark.parametrize("what", ["file", "under_file", "empty"])
+def test_out_problems_are_found_before_the_computation(tmp_path, capsys, monkeypatch, what):
+    _no_computation(monkeypatch)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    out = {"file": str(afile), "under_file": str(afile / "sub"), "empty": ""}[what]
+    for cmd in ("max-insertion", "cycle", "sinusoid", "paper"):
+        rc, _, err = run(capsys, cmd, "--out", out, "-q")
+        assert rc == 2, (cmd, err)
+        line = err.strip()
+        assert len(line.splitlines()) == 1
+        if what == "empty":
+            assert "argument --out: must name a folder, got ''" in line
+        else:
+            assert f"--out {out!r}" in line and ("is a file" in line or "not a writable folder" in line)
+
+
+@pytest.mark.skipif(getattr(__import__("os"), "geteuid", lambda: 0)() == 0, reason="root writes anywhere")
+def test_out_not_writable_is_found_first(tmp_path, capsys, monkeypatch):
+    import os
+
+    _no_computation(monkeypatch)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o500)
+    try:
+        rc, _, err = run(capsys, "cycle", "--out", str(ro), "-q")
+    finally:
+        os.chmod(ro, 0o700)
+    assert rc == 2 and "not a writable folder" in err
+
+
+def test_binary_config_is_named(tmp_path, capsys, monkeypatch):
+    _no_computation(monkeypatch)
+    cfg = tmp_path / "weights.bin"
+    cfg.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff")
+    rc, _, err = run(capsys, "cycle", "--config", str(cfg), "-q")
+    assert rc == 2
+    want = f"config file {str(cfg)!r} is not a JSON text file (not UTF-8: byte 0x89 at offset 0)"
+    assert err.strip() == f"elastica-nlp: error: {want}"
+
+
+def test_config_range_error_names_the_file_and_key(tmp_path, capsys, monkeypatch):
+    _no_computation(monkeypatch)
+    cfg = tmp_path / "run.json"
+    cfg.write_text(json.dumps({"eta": 1.5, "nodes": 4096}))
+    rc, _, err = run(capsys, "max-insertion", "--config", str(cfg), "-q")
+    assert rc == 2
+    assert f"(key 'eta' in config file {str(cfg)!r})" in err and "option --eta" not in err
+    # the same value on the command line is blamed on the option
+    rc, _, err = run(capsys, "max-insertion", "--config", str(cfg), "--eta", "1.2", "-q")
+    assert "got 1.2 (option --eta)" in err
+
+
+def test_readme_says_which_commands_take_which_options(capsys):
+    """README: the channel options and --config belong to the three path commands, not paper."""
+    from pathlib import Path
+
+    for cmd in ("max-insertion", "cycle", "sinusoid", "paper"):
+        assert main([cmd, "--help"]) == 0
+        text = capsys.readouterr().out
+        has = all(opt in text for opt in ("--psi-deg", "--eta", "--mu-wall", "--mu-clamp", "--config"))
+        assert has == (cmd != "paper"), cmd
+        assert all(opt in text for opt in ("--nodes", "--substeps", "--quiet"))
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert "every command takes `--psi-deg`" not in readme
+    assert "`max-insertion`, `cycle` and `sinusoid` take `--psi-deg`" in readme

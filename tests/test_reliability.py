@@ -41,8 +41,8 @@ def test_command_line_beats_config(tmp_path, capsys):
     [
         ('{"eta": 1.5}', "eta must lie in"),
         ('{"etta": 0.5}', "unknown key 'etta'"),
-        ('{"eta": "0.5"}', "eta must be a float"),
-        ('{"nodes": 2.5}', "nodes must be a int"),
+        ('{"eta": "0.5"}', "eta must be a number"),
+        ('{"nodes": 2.5}', "nodes must be an integer"),
         ('{"direction": "sideways"}', "direction must be 'push' or 'pull'"),
         ("[1, 2]", "must hold a JSON object"),
         ("{eta: 0.5", "not valid JSON"),
