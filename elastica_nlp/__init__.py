@@ -4,6 +4,7 @@ Quasi-static equilibria are multiple-shooting NLPs in CasADi solved by Ipopt; a 
 the path-dependent friction state and locates contact-pattern transitions exactly.
 """
 
+from ._version import __version__ as __version__
 from .equilibrium import EquilibriumError, Guess, Reference, StepResult, arc_guess, solve_equilibrium
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
 from .paths import (
@@ -18,8 +19,6 @@ from .paths import (
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
 from .units import PAPER_BENCH, PhysicalSetup
-
-__version__ = "0.1.0"
 
 __all__ = [
     "CircularChannel",

@@ -130,59 +130,29 @@ class StepResult:
         return Guess(dict(self.values), self.shape)
 
     def to_state_dict(self) -> dict:
-        """Everything needed to rebuild this result exactly (JSON floats round-trip)."""
-        return {
-            "format": "elastica_nlp.state/1",
-            "pattern": self.pattern.contact.value,
-            "wall": None if self.pattern.wall is None else self.pattern.wall.value,
-            "wall_mode": None if self.wall_mode is None else self.wall_mode.value,
-            "clamp_mode": self.clamp_mode.value,
-            "control": self.control.value,
-            "value": self.value,
-            "reference": {"slip": self.reference.slip, "dl_B": self.reference.dl_B},
-            "values": {k: (None if math.isnan(v) else v) for k, v in self.values.items()},
-            "status": self.status,
-            "solves": [list(s) for s in self.solves],
-            "discretisation": {"nodes": self.discretisation.nodes, "substeps": self.discretisation.substeps},
-            "x": [float(a) for a in self._x],  # type: ignore[union-attr]
-            "lam_x": [float(a) for a in self._lam_x],  # type: ignore[union-attr]
-            "lam_g": [float(a) for a in self._lam_g],  # type: ignore[union-attr]
-        }
+        """Everything needed to rebuild this result exactly, and what it belongs to (JSON-ready;
+        floats round-trip). Format and fields: :mod:`elastica_nlp.state`."""
+        from .state import result_to_state
+
+        return result_to_state(self)
 
     @classmethod
     def from_state_dict(
-        cls, d: dict, channel: CircularChannel, friction: Friction, options: SolverOptions | None = None
+        cls,
+        d: dict,
+        channel: CircularChannel,
+        friction: Friction,
+        options: SolverOptions | None = None,
+        *,
+        control: Control | None = None,
     ) -> StepResult:
-        """Inverse of :meth:`to_state_dict`; the verification is recomputed (deterministic)."""
-        if d.get("format") != "elastica_nlp.state/1":
-            raise ValueError(
-                f"not an elastica_nlp state (format {d.get('format')!r}, expected 'elastica_nlp.state/1')"
-            )
-        pattern = Pattern(Contact(d["pattern"]), None if d["wall"] is None else d["wall"])
-        disc = Discretisation(**d["discretisation"])
-        prob = get_problem(pattern, disc)
-        x = np.array(d["x"], dtype=float)
-        if x.shape != (prob.nx,):
-            raise ValueError(f"state has {x.size} variables, the {pattern.label} problem needs {prob.nx}")
-        v = {k: (math.nan if val is None else float(val)) for k, val in d["values"].items()}
-        return _assemble(
-            prob,
-            channel,
-            friction,
-            Control(d["control"]),
-            float(d["value"]),
-            None if d["wall_mode"] is None else WallMode(d["wall_mode"]),
-            ClampMode(d["clamp_mode"]),
-            Reference(**d["reference"]),
-            v,
-            x,
-            np.array(d["lam_x"], dtype=float),
-            np.array(d["lam_g"], dtype=float),
-            d["status"] == "Solve_Succeeded",
-            d["status"],
-            [tuple(s) for s in d["solves"]],
-            options or SolverOptions(),
-        )
+        """Inverse of :meth:`to_state_dict`: checks that the state belongs to ``channel`` and
+        ``friction`` (and ``control`` if given), that it is complete and finite, and verifies the
+        equilibrium again; raises ``ValueError`` naming what is wrong (:mod:`elastica_nlp.state`)."""
+        from .state import result_from_state
+
+        channel, friction = check_inputs(channel, friction)
+        return result_from_state(d, channel, friction, options, control=control)
 
     def to_dict(self) -> dict:
         """A JSON-ready summary (no arrays but the shape)."""

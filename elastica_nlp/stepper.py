@@ -23,6 +23,7 @@ from ._validate import check_count, check_enum, check_instance, check_optional, 
 from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
 from .inputs import MAX_NODES, CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .state import CONVERGED
 
 __all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
 
@@ -103,7 +104,7 @@ class StepperError(RuntimeError):
 
 _OTHER = {Wall.OUTER: Wall.INNER, Wall.INNER: Wall.OUTER}
 #: Ipopt statuses accepted when the independent verification also passes
-_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_CONVERGED = CONVERGED
 
 
 class Stepper:
@@ -158,6 +159,8 @@ class Stepper:
                 "than 1e-9 [dimensionless]"
             )
         self.disc = discretisation or Discretisation()
+        #: the grid asked for; ``disc`` is the grid in use (refined where needed)
+        self.requested_disc = self.disc
         self.opts = options or SolverOptions()
         self.event_xtol = event_xtol
         self.max_halvings = max_halvings
@@ -182,8 +185,35 @@ class Stepper:
         return StepperState(r)
 
     def resume(self, data: dict) -> StepperState:
-        """Rebuild a state saved with :meth:`StepperState.to_dict`."""
-        return StepperState(StepResult.from_state_dict(data, self.channel, self.friction, self.opts))
+        """Rebuild a state saved with :meth:`StepperState.to_dict`, after checking it.
+
+        The state must belong to this stepper's channel, friction and control, be complete and
+        finite, and verify again as an equilibrium (:mod:`elastica_nlp.state`). Its grid must be
+        this stepper's or one the stepper's refinement reaches (nodes doubled, at most
+        ``max_nodes``); the stepper continues on that grid, as it would have without the stop.
+
+        Raises
+        ------
+        TypeError
+            ``data`` is not a dictionary.
+        ValueError
+            Naming what differs or is wrong.
+        """
+        r = StepResult.from_state_dict(data, self.channel, self.friction, self.opts, control=self.control)
+        self._adopt_grid(r.discretisation)
+        return StepperState(r)
+
+    def _adopt_grid(self, disc: Discretisation) -> None:
+        """Continue on ``disc``: the requested grid or a refinement of it."""
+        n, n0 = disc.nodes, self.requested_disc.nodes
+        reachable = n0 <= n <= self.max_nodes and n % n0 == 0 and ((n // n0) & (n // n0 - 1)) == 0
+        if disc.substeps != self.requested_disc.substeps or not reachable:
+            raise ValueError(
+                f"state was computed on a {disc.nodes} x {disc.substeps} grid, which this stepper "
+                f"({n0} x {self.requested_disc.substeps}, refined up to {self.max_nodes} nodes) "
+                "does not reach: use the discretisation of the run that saved it"
+            )
+        self.disc = disc
 
     # -- one solve -----------------------------------------------------------------------
     def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:

@@ -69,6 +69,7 @@ WRONG_TYPES = [
     (lambda: _stepper(options={}), "options", "SolverOptions"),
     (lambda: _stepper(discretisation=32), "discretisation", "Discretisation"),
     (lambda: _stepper().step({"input": 0.0}, 0.1), "state", "StepperState"),
+    (lambda: _stepper().resume("state.json"), "state", "dict"),
     (lambda: load_unload(CH_DICT, FR), "channel", "CircularChannel"),
     (lambda: load_unload(CH, FR, options={}), "options", "SolverOptions"),
     (lambda: load_unload(CH, FR, progress="yes"), "progress", "callable"),
