@@ -2,9 +2,9 @@
 
 Subcommands::
 
-    elastica-nlp max-insertion [--direction push|pull] [--json] [--bench] [--out DIR]
-    elastica-nlp cycle         [--direction push|pull] [--dF 0.1] [--json] [--out DIR]
-    elastica-nlp sinusoid      [--amplitude 0.3] [--cycles 2] [--json] [--out DIR]
+    elastica-nlp max-insertion [--direction push|pull] [--json] [--bench] [--out DIR [--resume]]
+    elastica-nlp cycle         [--direction push|pull] [--dF 0.1] [--json] [--out DIR [--resume]]
+    elastica-nlp sinusoid      [--amplitude 0.3] [--cycles 2] [--json] [--out DIR [--resume]]
     elastica-nlp paper         [--out results]
 
 ``max-insertion``, ``cycle`` and ``sinusoid`` take the channel and friction options
@@ -14,6 +14,11 @@ Subcommands::
 abbreviations: ``--psi`` is an error, not ``--psi-deg``). All quantities are dimensionless
 (Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o); ``--bench``
 adds mm, N and mJ for the paper's Section 5 bench.
+
+With ``--out DIR`` the three path commands keep a checkpoint ``DIR/<stem>.checkpoint.jsonl``
+(:mod:`elastica_nlp.checkpoint`) with every finished step; after a stop (kill, Ctrl-C, crash)
+the same command with ``--resume`` continues from it and gives the result of an uninterrupted
+run, bit for bit. A checkpoint of an unfinished run is never replaced without ``--resume``.
 
 Progress goes to stderr unless ``--quiet``; results to stdout. Exit status: 0 success,
 1 computation failed (or, for ``paper``, a result disagrees with the paper), 2 bad input.
@@ -34,6 +39,7 @@ from pathlib import Path as FsPath
 
 from ._validate import check_count, check_positive
 from ._version import __version__
+from .checkpoint import checkpoint_info
 from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, CircularChannel, Discretisation, Friction
@@ -146,7 +152,13 @@ def _add_out(p: argparse.ArgumentParser, files: str) -> None:
         type=_out_dir,
         default=None,
         metavar="DIR",
-        help=f"write {files} here (checked before the computation starts)",
+        help=f"write {files} here, and keep the run's checkpoint DIR/<stem>.checkpoint.jsonl as it goes",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run checkpointed in --out after a stop (its saved steps are replayed, "
+        "the result is that of an uninterrupted run); starts afresh if there is no checkpoint",
     )
 
 
@@ -297,6 +309,35 @@ def _prepare_out(out: FsPath | None) -> None:
         raise ValueError(f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}") from None
 
 
+def _checkpoint(args: argparse.Namespace, stem: str, progress: Progress) -> tuple[FsPath | None, bool]:
+    """The checkpoint of this run in ``--out`` and whether to resume it.
+
+    A checkpoint of a stopped run (not complete, not failed, with steps saved) is never replaced
+    without ``--resume``: that would throw away its work. A failed run would fail again the
+    same way, so its checkpoint is replaced.
+    """
+    if args.out is None:
+        if args.resume:
+            raise ValueError("--resume needs --out DIR: a run's checkpoint is kept in its output folder")
+        return None, False
+    ck = args.out / f"{stem}.checkpoint.jsonl"
+    info = checkpoint_info(ck)
+    args._checkpoint = ck
+    if args.resume:
+        if progress:
+            if info is None:
+                progress(f"no checkpoint {ck}: starting afresh")
+            else:
+                state = "complete" if info["complete"] else "stopped"
+                progress(f"resuming the {state} run in {ck} ({info['operations']} steps saved)")
+    elif info is not None and not (info["complete"] or info["failed"]) and info["operations"] > 0:
+        raise ValueError(
+            f"{str(ck)!r} holds the checkpoint of an unfinished run: continue it with --resume, "
+            "or delete the file to start afresh"
+        )
+    return ck, args.resume
+
+
 def _one_line(msg: object) -> str:
     return " ".join(str(msg).split())
 
@@ -377,6 +418,7 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
     dF = _positive("dF", args.dF, "EI/r_o^2")
     F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
     _prepare_out(args.out)
+    ck, resume = _checkpoint(args, f"max_insertion_{args.direction}", progress)
     m = max_insertion(
         channel,
         friction,
@@ -385,6 +427,8 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
         F_limit=F_limit,
         discretisation=disc,
         progress=progress,
+        checkpoint=ck,
+        resume=resume,
     )
     sup = "C" if args.direction == "push" else "T"
     d = m.to_dict()
@@ -397,7 +441,7 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
         stem = args.out / f"max_insertion_{args.direction}"
         write_json(stem.with_suffix(".json"), d)
         m.path.to_csv(stem.with_suffix(".csv"))
-        d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv"))]
+        d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv")), str(ck)]
     if args.json:
         _print_json(d)
         return 0
@@ -427,6 +471,7 @@ def _cmd_cycle(args, progress: Progress) -> int:
     F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
     stem = None if args.out is None else args.out / f"cycle_{args.direction}"
     _prepare_out(args.out)
+    ck, resume = _checkpoint(args, f"cycle_{args.direction}", progress)
     t0 = time.perf_counter()
     try:
         p = load_unload(
@@ -437,6 +482,8 @@ def _cmd_cycle(args, progress: Progress) -> int:
             F_limit=F_limit,
             discretisation=disc,
             progress=progress,
+            checkpoint=ck,
+            resume=resume,
         )
     except StepperError as exc:
         _partial(exc, channel, friction, Control.FORCE, None if stem is None else stem.with_suffix(".csv"))
@@ -464,7 +511,7 @@ def _cmd_cycle(args, progress: Progress) -> int:
 
         p.to_csv(stem.with_suffix(".csv"))
         plot_cycle(p, stem.with_suffix(".png"))
-        s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")]
+        s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")] + [str(ck)]
         write_json(stem.with_suffix(".json"), s)
     if args.json:
         _print_json(s)
@@ -490,6 +537,7 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
     every = _count("save_every", args.save_every)
     out = args.out
     _prepare_out(out)
+    ck, resume = _checkpoint(args, "sinusoid", progress)
     csv = None if out is None else out / "sinusoid.csv"
     calls = [0]
 
@@ -509,6 +557,8 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
             discretisation=disc,
             progress=progress,
             on_step=save,
+            checkpoint=ck,
+            resume=resume,
         )
     except StepperError as exc:
         _partial(exc, channel, friction, Control.DISPLACEMENT, csv, amplitude)
@@ -535,7 +585,7 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
 
         write_paths_csv(out / "sinusoid.csv", [p], [t])
         plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
-        s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")]
+        s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")] + [str(ck)]
         write_json(out / "sinusoid.json", s)
     if args.json:
         _print_json(s)
@@ -642,7 +692,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: cannot write results: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print(f"{PROG}: error: interrupted", file=sys.stderr)
+        ck = getattr(args, "_checkpoint", None)
+        saved = f"; the steps finished so far are in {ck}: continue with --resume" if ck else ""
+        print(f"{PROG}: error: interrupted{saved}", file=sys.stderr)
         return 130
 
 

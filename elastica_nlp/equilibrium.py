@@ -10,6 +10,8 @@ exactly (the "polish"), warm-started. Every returned step is verified independen
 from __future__ import annotations
 
 import math
+import signal
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -320,6 +322,36 @@ def _detect(
     return wall_mode, clamp_mode
 
 
+def _interruptible(solver, args: dict):
+    """Call a CasADi solver so that Ctrl-C stops the program.
+
+    CasADi polls for Ctrl-C during a solve and, when it sees one, consumes Python's pending
+    KeyboardInterrupt and returns a failed solve (``NonIpopt_Exception_Thrown``). The stepper
+    would take that for a hard step and retry, so a run could not be stopped at all. The SIGINT
+    handler is wrapped for the duration of the call to notice the interrupt, which is raised
+    again once the solver has returned.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return solver(**args)  # signal handlers live in the main thread only
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        return solver(**args)  # SIGINT ignored or default: nothing of Python's to wrap
+    seen: list[bool] = []
+
+    def note(signum, frame):
+        seen.append(True)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, note)
+    try:
+        sol = solver(**args)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if seen:
+        raise KeyboardInterrupt
+    return sol
+
+
 def check_inputs(channel: object, friction: object) -> tuple[CircularChannel, Friction]:
     """The channel and friction objects every entry point takes, type-checked."""
     check_instance("channel", channel, CircularChannel, "e.g. CircularChannel.from_degrees(150, 0.8)")
@@ -442,7 +474,7 @@ def solve_equilibrium(
         args = dict(x0=x0, p=pp, lbx=lbx, ubx=ubx, lbg=prob.lbg, ubg=prob.ubg)
         if use_warm:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
-        sol = solver(**args)
+        sol = _interruptible(solver, args)
         st = solver.stats()
         status = st.get("return_status", "unknown")
         solves.append((phase, int(st.get("iter_count", -1)), status))

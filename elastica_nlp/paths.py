@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_callable, check_count, check_optional
+from .checkpoint import active_journal, checkpointable
 from .equilibrium import StepResult
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
@@ -138,7 +139,16 @@ class Path:
 
 
 def _stepper(channel, friction, control, discretisation, options) -> Stepper:
-    return Stepper(channel, friction, control=control, discretisation=discretisation, options=options)
+    # The Stepper checks the types of channel, friction, discretisation and options. Inside a
+    # driver called with checkpoint=..., it records into (and replays from) that checkpoint.
+    return Stepper(
+        channel,
+        friction,
+        control=control,
+        discretisation=discretisation,
+        options=options,
+        journal=active_journal(),
+    )
 
 
 def _direction_sign(direction: str) -> float:
@@ -190,6 +200,7 @@ def _force_step(st, state, target, results, events, progress) -> tuple[StepperSt
     return out.state, out.stopped
 
 
+@checkpointable
 def load_unload(
     channel: CircularChannel,
     friction: Friction,
@@ -266,6 +277,7 @@ class MaxInsertion:
         }
 
 
+@checkpointable
 def max_insertion(
     channel: CircularChannel,
     friction: Friction,
@@ -302,6 +314,7 @@ def max_insertion(
     )
 
 
+@checkpointable
 def displacement_history(
     channel: CircularChannel,
     friction: Friction,
@@ -403,6 +416,7 @@ def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12)
     return x
 
 
+@checkpointable
 def sinusoid(
     channel: CircularChannel,
     friction: Friction,

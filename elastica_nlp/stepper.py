@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._validate import check_count, check_enum, check_instance, check_optional, check_positive
+from .checkpoint import Journal
 from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
 from .inputs import MAX_NODES, CircularChannel, Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
@@ -127,6 +128,10 @@ class Stepper:
         Step halvings tried when a step does not converge before giving up.
     max_events_per_step : int
         Transitions one step may pass before it is reported as chattering.
+    journal : Journal, optional
+        Record every finished :meth:`init` and :meth:`step` in this checkpoint, and replay the
+        ones it already holds (:mod:`elastica_nlp.checkpoint`); path drivers given
+        ``checkpoint=`` pass theirs.
     """
 
     def __init__(
@@ -140,8 +145,10 @@ class Stepper:
         event_xtol: float = 1e-10,
         max_halvings: int = 6,
         max_events_per_step: int = 16,
+        journal: Journal | None = None,
     ) -> None:
         self.channel, self.friction = check_inputs(channel, friction)
+        self.journal = check_optional("journal", journal, Journal)
         self.control = check_enum("control", control, Control)
         discretisation = check_optional("discretisation", discretisation, Discretisation)
         options = check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)")
@@ -177,10 +184,26 @@ class Stepper:
     def init(self, value: float = 0.0) -> StepperState:
         """The free state at input ``value`` (default: the unloaded mid-radius arc)."""
         value = check_finite("input", value)
+        if self.journal is not None:
+            rec = self.journal.replay("init", control=self.control.value, value=value)
+            if rec is not None:
+                st = self.resume(rec["result"])
+                self.disc = Discretisation(**rec["grid"])
+                return st
         r = self._solve(Pattern.free(), None, ClampMode.STICK, value, Reference(), None)
         if not r.success:
             raise StepperError(
                 f"no free equilibrium at input {value:g}: {r.message}", StepperState(r), [], []
+            )
+        if self.journal is not None:
+            self.journal.record(
+                {
+                    "record": "init",
+                    "control": self.control.value,
+                    "value": value,
+                    "grid": self.disc.to_dict(),
+                    "result": r.to_state_dict(),
+                }
             )
         return StepperState(r)
 
@@ -318,9 +341,15 @@ class Stepper:
         """Advance from ``state`` to input ``target``, locating every transition on the way."""
         check_instance("state", state, StepperState, "from Stepper.init, Stepper.resume or a previous step")
         target = check_finite("input target", target)
+        if self.journal is not None:
+            rec = self.journal.replay(
+                "step", control=self.control.value, **{"from": state.input}, target=target
+            )
+            if rec is not None:
+                return self._replayed(rec, state)
         self._solves = 0
         try:
-            return self._step(state, target)
+            out = self._step(state, target)
         except _BudgetExhausted:
             raise StepperError(
                 f"gave up between inputs {state.input:.10g} and {target:.10g} after "
@@ -330,6 +359,53 @@ class Stepper:
                 [],
                 kind="no_convergence",
             ) from None
+        if self.journal is not None:
+            self._record(state, target, out)
+        return out
+
+    # -- checkpoint ---------------------------------------------------------------------
+    def _record(self, state: StepperState, target: float, out: StepOutcome) -> None:
+        index = {id(r): i for i, r in enumerate(out.results)}
+        self.journal.record(  # type: ignore[union-attr]
+            {
+                "record": "step",
+                "control": self.control.value,
+                "from": state.input,
+                "target": target,
+                "grid": self.disc.to_dict(),
+                "results": [r.to_state_dict() for r in out.results],
+                "events": [
+                    {
+                        "kind": e.kind,
+                        "input": e.input,
+                        "before": e.before,
+                        "after": e.after,
+                        "result": index[id(e.result)],
+                    }
+                    for e in out.events
+                ],  # fmt: skip
+                "state": index.get(id(out.state.result)),
+                "stopped": out.stopped,
+            }
+        )
+
+    def _replayed(self, rec: dict, state: StepperState) -> StepOutcome:
+        """The outcome of a recorded step, every equilibrium checked and verified on load."""
+        try:
+            results = [self.resume(d).result for d in rec["results"]]
+            events = [
+                Event(e["kind"], float(e["input"]), e["before"], e["after"], results[e["result"]])
+                for e in rec["events"]
+            ]
+            new = state if rec["state"] is None else StepperState(results[rec["state"]])
+            stopped = bool(rec["stopped"])
+            self.disc = Discretisation(**rec["grid"])
+        except (KeyError, TypeError, IndexError) as exc:
+            raise ValueError(
+                f"checkpoint {str(self.journal.path)!r} holds a malformed step record: "  # type: ignore[union-attr]
+                f"{type(exc).__name__} {exc}"
+            ) from None
+        return StepOutcome(new, events, results, stopped)
 
     def _step(self, state: StepperState, target: float) -> StepOutcome:
         cur = state

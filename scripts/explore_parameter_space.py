@@ -4,7 +4,9 @@ psi in [90, 175] deg, eta in [0.5, 0.95], mu_l in [0, 1], mu_B in [0, 2], amplit
 Each case runs a one-cycle sinusoid (displacement control) and the maximal insertion in both
 directions (force control). Every returned step must be verified; a run may instead raise the
 documented errors (StepperError, ValueError for the degenerate mu_B = cot(psi/2)). Writes one
-JSON row per run to ``--out``/explore.json as it goes.
+JSON row per run to ``--out``/explore.json as it goes (``seconds`` in a row is its wall-clock
+time, a diagnostic: the only field that differs between two runs); ``--resume`` keeps the cases
+already there and runs the rest.
 
     python scripts/explore_parameter_space.py --cases 40 --seed 1 --out results/explore
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import random
 import time
 from pathlib import Path
@@ -58,9 +61,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("results/explore"))
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the cases already in OUT/explore.json (same seed) and run the rest",
+    )
     args = ap.parse_args(argv)
     rng = random.Random(args.seed)
     rows: list[dict] = []
+    saved = args.out / "explore.json"
+    if args.resume and saved.exists():
+        data = json.loads(saved.read_text(encoding="utf-8"))
+        if data.get("seed") != args.seed:
+            ap.error(f"{saved} was run with --seed {data.get('seed')}, not {args.seed}: cannot resume it")
+        rows = data["rows"]
+    done = len(rows) // 3  # three runs per case, saved after each case
+    rows = rows[: 3 * done]
     for i in range(args.cases):
         case = (
             rng.uniform(90, 175),
@@ -69,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
             rng.uniform(0, 2),
             rng.uniform(0.01, 0.5),
         )
+        if i < done:  # the same seed draws the same cases: this one is on disk
+            continue
         rows += run_case(*case)
         write_json(args.out / "explore.json", {"seed": args.seed, "rows": rows})
         last = rows[-3:]

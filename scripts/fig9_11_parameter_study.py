@@ -6,7 +6,7 @@ eta = 0.7, 0.8, 0.9; Fig. 11: eta = 0.8, psi = 150 deg, mu_l = 0, 0.25, 0.5, 0.7
 black dot of the figures, where protrusion starts) and a value just below it (to bracket the
 onset), plus the two cases quoted in the text (psi = 120 and 165 deg at mu_B = 0.3). Cases shared
 by several figures are computed once, in parallel processes (``--workers``); the raw sweep is
-saved as it goes to fig9_11_sweep.json.
+saved as it goes to fig9_11_sweep.json; after a stop, ``--resume`` computes only the cases not in it.
 
 Writes fig9_11_parameter_study.{png,csv,json} and prints the checks against the paper:
 (a) psi = 120 deg, mu_B = 0.3: no Delta_l_max; (b) psi = 165 deg, mu_B = 0.3: 0.159 with point
@@ -33,7 +33,7 @@ from matplotlib.lines import Line2D
 from elastica_nlp.io import write_csv, write_json
 from elastica_nlp.paper import PAPER, UNITS
 from elastica_nlp.plotting import save_png
-from elastica_nlp.sweep import sweep_max_insertion
+from elastica_nlp.sweep import sweep_info, sweep_max_insertion
 
 #: The three figures: fixed parameters and the one that varies between curves.
 FIGURES = {
@@ -316,6 +316,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--only", nargs="+", choices=sorted(FIGURES), default=None, help="compute these figures only"
     )
     ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the cases already in OUT/fig9_11_sweep.json (from a stopped run) and compute the rest",
+    )
     args = ap.parse_args(argv)
     if args.points < 1:
         ap.error(f"--points must be >= 1 [count], got {args.points}")
@@ -323,6 +328,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error(f"--mu-max must be a positive number [-], got {args.mu_max}")
     if args.workers < 1:
         ap.error(f"--workers must be >= 1 [count], got {args.workers}")
+    sweep_file = args.out / "fig9_11_sweep.json"
+    info = sweep_info(sweep_file)
+    if not args.resume and info is not None and not info["complete"]:
+        ap.error(
+            f"{sweep_file} holds an unfinished sweep ({info['rows']} of {info['cases']} cases): continue it "
+            "with --resume, or delete it to start afresh"
+        )
     figs = [f for f in FIGURES if args.only is None or f in args.only]
     grid = (
         [float(x) for x in np.linspace(0.0, args.mu_max, args.points)] if args.points > 1 else [args.mu_max]
@@ -341,8 +353,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = sweep_max_insertion(
         cases,
         workers=args.workers,
-        out=args.out / "fig9_11_sweep.json",
+        out=sweep_file,
         progress=None if args.quiet else progress,
+        resume=args.resume,
     )
     t_sweep = time.perf_counter() - t0
     rows_by_key: dict[tuple, dict] = {}

@@ -76,6 +76,7 @@ WRONG_TYPES = [
     (lambda: max_insertion(CH, FR_DICT), "friction", "Friction"),
     (lambda: max_insertion(CH, FR, discretisation={"nodes": 8}), "discretisation", "Discretisation"),
     (lambda: max_insertion(CH, FR, options=SolverOptions, dF=0.1), "options", "SolverOptions"),
+    (lambda: max_insertion(CH, FR, progress=print, checkpoint=3), "checkpoint", "file path"),
     (lambda: displacement_history(CH, FR, "0.1,0.2"), "dl_A", "sequence"),
     (lambda: displacement_history(CH, FR, [0.1], state={"x": []}), "state", "StepperState"),
     (lambda: displacement_history(CH, FR, [0.1], on_step=1), "on_step", "callable"),

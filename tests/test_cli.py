@@ -345,6 +345,7 @@ def test_readme_says_which_commands_take_which_options(capsys):
         has = all(opt in text for opt in ("--psi-deg", "--eta", "--mu-wall", "--mu-clamp", "--config"))
         assert has == (cmd != "paper"), cmd
         assert all(opt in text for opt in ("--nodes", "--substeps", "--quiet"))
+        assert ("--resume" in text) == (cmd != "paper")
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     assert "every command takes `--psi-deg`" not in readme
     assert "`max-insertion`, `cycle` and `sinusoid` take `--psi-deg`" in readme

@@ -73,9 +73,14 @@ def test_result_files_hold_no_timings(cycle_files):
 
 
 def test_same_run_same_bytes(cycle_files):
-    """Two runs of the same command give byte-identical CSV, JSON and PNG files."""
+    """Two runs of the same command give byte-identical CSV, JSON, PNG and checkpoint files."""
     _, (first, second) = cycle_files
-    assert set(first) == {"cycle_push.csv", "cycle_push.json", "cycle_push.png"}
+    assert set(first) == {
+        "cycle_push.csv",
+        "cycle_push.json",
+        "cycle_push.png",
+        "cycle_push.checkpoint.jsonl",
+    }
     for name in first:
         assert first[name] == second[name], name
 

@@ -1,0 +1,317 @@
+"""Runs that survive a stop (issue 7, item 3): checkpoints, resume, and sweeps that skip the
+points on disk. A resumed run must give the uninterrupted run's numbers bit for bit; the
+subprocess tests kill a real run with SIGKILL (or SIGINT, as Ctrl-C) once its checkpoint has
+a few steps, resume it, and compare the files byte for byte."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from elastica_nlp import CircularChannel, Friction, Stepper, load_unload, max_insertion, sinusoid
+from elastica_nlp.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
+from elastica_nlp.sweep import grid_cases, sweep_max_insertion
+
+CH = CircularChannel.from_degrees(150.0, 0.8)
+FR = Friction(0.5, 1.0)
+
+
+class Stop(Exception):
+    """Stands for a stop in the middle of a run (raised from a callback)."""
+
+
+def stop_after(n: int):
+    calls = [0]
+
+    def callback(*_):
+        calls[0] += 1
+        if calls[0] == n:
+            raise Stop
+
+    return callback
+
+
+def fingerprint(path) -> str:
+    """Every number of a path as JSON text: equal text means bit-identical floats."""
+    return json.dumps(
+        {"rows": path.rows(), "events": [e.to_dict() for e in path.events], "meta": path.meta}, default=str
+    )
+
+
+# -- in process ---------------------------------------------------------------------------------
+def test_cycle_resumed_after_a_stop_is_bit_identical(tmp_path):
+    ref = load_unload(CH, FR, dF=0.5)
+    ck = tmp_path / "cycle.checkpoint.jsonl"
+    with pytest.raises(Stop):
+        load_unload(CH, FR, dF=0.5, checkpoint=ck, progress=stop_after(6))
+    info = checkpoint_info(ck)
+    assert info["operations"] == 7 and not info["complete"]  # init + 6 steps finished
+    resumed = load_unload(CH, FR, dF=0.5, checkpoint=ck, resume=True)
+    assert fingerprint(resumed) == fingerprint(ref)
+    assert checkpoint_info(ck)["complete"]
+
+
+def test_complete_checkpoint_replays_without_solving(tmp_path, monkeypatch):
+    ck = tmp_path / "mi.jsonl"
+    ref = max_insertion(CH, FR, checkpoint=ck)
+
+    def no_solve(*a, **k):
+        raise AssertionError("a replayed step was solved again")
+
+    monkeypatch.setattr(Stepper, "_solve", no_solve)
+    again = max_insertion(CH, FR, checkpoint=ck, resume=True)
+    assert (again.dl_max, again.F_max) == (ref.dl_max, ref.F_max)
+    assert fingerprint(again.path) == fingerprint(ref.path)
+
+
+def test_sinusoid_resumed_after_a_stop_is_bit_identical(tmp_path):
+    kw = dict(amplitude=0.3, cycles=0.5, steps_per_quarter=3)
+    ref = sinusoid(CH, FR, **kw)
+    ck = tmp_path / "sin.jsonl"
+    with pytest.raises(Stop):
+        sinusoid(CH, FR, **kw, checkpoint=ck, on_step=stop_after(4))
+    assert not checkpoint_info(ck)["complete"]
+    resumed = sinusoid(CH, FR, **kw, checkpoint=ck, resume=True)
+    assert fingerprint(resumed) == fingerprint(ref)
+
+
+def test_torn_last_record_is_dropped_on_resume(tmp_path):
+    """A stop in the middle of a write leaves a last line without newline: it is ignored and
+    the step it held is computed again."""
+    ck = tmp_path / "c.jsonl"
+    with pytest.raises(Stop):
+        load_unload(CH, FR, dF=1.0, checkpoint=ck, progress=stop_after(3))
+    whole = ck.read_bytes()
+    with open(ck, "ab") as fh:
+        fh.write(b'{"record": "step", "control": "force", "fr')
+    resumed = load_unload(CH, FR, dF=1.0, checkpoint=ck, resume=True)
+    assert fingerprint(resumed) == fingerprint(load_unload(CH, FR, dF=1.0))
+    assert ck.read_bytes().startswith(whole) and checkpoint_info(ck)["complete"]
+
+
+def test_checkpoint_records_are_json_lines(tmp_path):
+    ck = tmp_path / "c.jsonl"
+    load_unload(CH, FR, dF=2.0, checkpoint=ck)
+    records = [json.loads(line) for line in ck.read_text().splitlines()]
+    assert records[0]["record"] == "header" and records[0]["format"] == CHECKPOINT_FORMAT
+    assert records[0]["run"]["driver"] == "load_unload"
+    assert records[0]["run"]["arguments"]["channel"] == {"kind": "circular", "psi": CH.psi, "eta": 0.8}
+    assert records[1]["record"] == "init" and records[-1] == {"record": "done"}
+    steps = [r for r in records if r["record"] == "step"]
+    assert steps and all(s["results"] and s["results"][-1]["format"] == "elastica_nlp.state/2" for s in steps)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"dF": 0.5}, r"belongs to another run: arguments\.dF = 1\.0 in the checkpoint, 0\.5 here"),
+        ({"friction": Friction(0.4, 1.0)}, r"arguments\.friction\.mu_wall = 0\.5 in the checkpoint, 0\.4"),
+        ({"direction": "pull"}, r"arguments\.direction"),
+    ],
+)
+def test_resume_refuses_the_checkpoint_of_another_run(tmp_path, kwargs, match):
+    ck = tmp_path / "c.jsonl"
+    with pytest.raises(Stop):
+        load_unload(CH, FR, dF=1.0, checkpoint=ck, progress=stop_after(2))
+    args = {"friction": FR, "dF": 1.0, **kwargs}
+    fr = args.pop("friction")
+    with pytest.raises(ValueError, match=match):
+        load_unload(CH, fr, checkpoint=ck, resume=True, **args)
+
+
+def test_resume_refuses_damaged_or_foreign_files(tmp_path):
+    ck = tmp_path / "c.jsonl"
+    with pytest.raises(Stop):
+        load_unload(CH, FR, dF=1.0, checkpoint=ck, progress=stop_after(3))
+    lines = ck.read_text().splitlines(keepends=True)
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text(lines[0] + "{not json\n" + "".join(lines[1:]))
+    with pytest.raises(ValueError, match="damaged at line 2"):
+        load_unload(CH, FR, dF=1.0, checkpoint=bad, resume=True)
+    # a recorded step that is not the one this run asks for
+    rec = json.loads(lines[2])
+    rec["target"] = 0.123
+    (tmp_path / "other.jsonl").write_text(lines[0] + lines[1] + json.dumps(rec) + "\n")
+    with pytest.raises(ValueError, match="does not match this run at operation 2"):
+        load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "other.jsonl", resume=True)
+    # a recorded state that does not verify
+    rec = json.loads(lines[2])
+    rec["results"][-1]["values"]["M_A"] += 1e-3
+    (tmp_path / "forged.jsonl").write_text(lines[0] + lines[1] + json.dumps(rec) + "\n")
+    with pytest.raises(ValueError, match="does not verify"):
+        load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "forged.jsonl", resume=True)
+    (tmp_path / "plain.json").write_text('{"a": 1}\n')
+    with pytest.raises(ValueError, match="not an elastica_nlp checkpoint"):
+        load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "plain.json", resume=True)
+    with pytest.raises(ValueError, match="resume=True needs checkpoint"):
+        load_unload(CH, FR, resume=True)
+
+
+def test_sweep_resume_skips_the_points_on_disk(tmp_path):
+    cases = grid_cases(psi_deg=(120.0, 150.0, 165.0), mu_clamp=(0.3,))
+    ref = sweep_max_insertion(cases)
+    out = tmp_path / "sweep.json"
+    with pytest.raises(Stop):
+        sweep_max_insertion(cases, out=out, progress=stop_after(2))
+    assert len(json.loads(out.read_text())["rows"]) == 2
+    seen = []
+    rows = sweep_max_insertion(cases, out=out, resume=True, progress=seen.append)
+    assert rows == ref
+    assert seen[0].startswith(f"resuming {out}: 2 of 3 cases on disk") and len(seen) == 2  # one computed
+    saved = json.loads(out.read_text())
+    assert saved["complete"] and saved["rows"] == json.loads(json.dumps(ref))
+    with pytest.raises(ValueError, match="resume=True needs out"):
+        sweep_max_insertion(cases, resume=True)
+
+
+# -- a real process, killed ------------------------------------------------------------------------
+def _cli(*argv: str) -> list[str]:
+    return [sys.executable, "-m", "elastica_nlp.cli", *argv]
+
+
+def _run_and_stop(cmd: list[str], checkpoint: Path, lines: int, sig: int, timeout: float = 300.0):
+    """Start ``cmd``, wait until ``checkpoint`` has ``lines`` complete lines, send ``sig``."""
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    t0 = time.monotonic()
+    try:
+        while True:
+            if checkpoint.exists() and checkpoint.read_bytes().count(b"\n") >= lines:
+                break
+            if proc.poll() is not None:
+                raise AssertionError(f"the run ended before it could be stopped: {proc.communicate()}")
+            if time.monotonic() - t0 > timeout:
+                raise AssertionError("no checkpoint appeared")
+            time.sleep(0.02)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err.decode()
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "argv, stem",
+    [
+        (["cycle", "--dF", "0.5"], "cycle_push"),
+        (["max-insertion", "--direction", "pull", "--dF", "0.5"], "max_insertion_pull"),
+        (["sinusoid", "--cycles", "0.5", "--steps-per-quarter", "3"], "sinusoid"),
+    ],
+)
+def test_killed_command_resumes_to_the_same_files(tmp_path, argv, stem):
+    out = tmp_path / "out"
+    done = subprocess.run(_cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    want = _files(out)
+    shutil.rmtree(out)
+    ck = out / f"{stem}.checkpoint.jsonl"
+    rc, _ = _run_and_stop(_cli(*argv, "--out", str(out), "-q"), ck, lines=4, sig=signal.SIGKILL)
+    assert rc == -signal.SIGKILL
+    info = checkpoint_info(ck)
+    assert info is not None and not info["complete"] and info["operations"] >= 3
+    # without --resume the unfinished run is not thrown away
+    again = subprocess.run(_cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
+    assert again.returncode == 2 and "unfinished run" in again.stderr and "--resume" in again.stderr
+    resumed = subprocess.run(_cli(*argv, "--out", str(out), "--resume"), capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming the stopped run" in resumed.stderr
+    got = _files(out)
+    assert set(got) == set(want)
+    for name in want:
+        assert got[name] == want[name], name
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_steps_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "out"
+    argv = ["cycle", "--dF", "0.5", "--out", str(out)]
+    ck = out / "cycle_push.checkpoint.jsonl"
+    rc, err = _run_and_stop(_cli(*argv, "-q"), ck, lines=3, sig=signal.SIGINT)
+    assert rc == 130
+    assert err.strip().splitlines()[-1] == (
+        f"elastica-nlp: error: interrupted; the steps finished so far are in {ck}: continue with --resume"
+    )
+    assert subprocess.run(_cli(*argv, "-q", "--resume"), capture_output=True).returncode == 0
+    assert checkpoint_info(ck)["complete"]
+
+
+_SWEEP = """
+import sys
+from elastica_nlp.sweep import grid_cases, sweep_max_insertion
+cases = grid_cases(psi_deg=(120.0, 135.0, 150.0, 165.0), mu_clamp=(0.3, 1.0))
+sweep_max_insertion(cases, out=sys.argv[1], resume=len(sys.argv) > 2)
+"""
+
+
+@pytest.mark.slow
+def test_killed_sweep_resumes_skipping_the_points_on_disk(tmp_path):
+    out = tmp_path / "sweep.json"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-c", _SWEEP, str(out)], env=env)
+    try:
+        t0 = time.monotonic()
+        while not (out.exists() and len(json.loads(out.read_text() or '{"rows": []}')["rows"]) >= 2):
+            assert proc.poll() is None, "the sweep ended before it could be stopped"
+            assert time.monotonic() - t0 < 300
+            time.sleep(0.05)
+        proc.kill()
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    before = json.loads(out.read_text())
+    assert 2 <= len(before["rows"]) < 8 and not before["complete"]
+    done = subprocess.run(
+        [sys.executable, "-c", _SWEEP, str(out), "--resume"], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    after = json.loads(out.read_text())
+    assert after["rows"][: len(before["rows"])] == before["rows"]  # kept, not recomputed
+    cases = grid_cases(psi_deg=(120.0, 135.0, 150.0, 165.0), mu_clamp=(0.3, 1.0))
+    assert after["complete"] and after["rows"] == json.loads(json.dumps(sweep_max_insertion(cases)))
+
+
+def test_a_failed_run_is_marked_and_does_not_block_the_next(tmp_path, capsys):
+    """A run that ends with an error is finished (a resume would meet the same error): its
+    checkpoint says so and the next run may replace it; a stopped run's may not."""
+    from elastica_nlp.cli import main
+
+    out = tmp_path / "out"
+    ck = out / "max_insertion_push.checkpoint.jsonl"
+    assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "-q"]) == 1
+    info = checkpoint_info(ck)
+    assert info["failed"] and not info["complete"] and info["operations"] >= 2
+    last = json.loads(ck.read_text().splitlines()[-1])
+    assert last["record"] == "failed" and last["error"] == "StepperError" and "still holds" in last["message"]
+    assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "-q"]) == 1  # not refused
+    assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "--resume", "-q"]) == 1
+    assert "still holds" in capsys.readouterr().err.strip().splitlines()[-1]
+    # a degenerate input found when the stepper is made: nothing computed, nothing to protect
+    out2 = tmp_path / "out2"
+    assert (
+        main(["sinusoid", "--psi-deg", "90", "--mu-clamp", "1", "--cycles", "0.1", "--out", str(out2), "-q"])
+        == 2
+    )
+    assert checkpoint_info(out2 / "sinusoid.checkpoint.jsonl")["failed"]
+    assert (
+        main(
+            ["sinusoid", "--psi-deg", "90", "--mu-clamp", "1.2", "--cycles", "0.05", "--out", str(out2), "-q"]
+        )
+        == 0
+    )
