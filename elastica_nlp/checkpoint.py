@@ -66,7 +66,7 @@ CHECKPOINT_FORMAT = "elastica_nlp.checkpoint/1"
 #: arguments of a driver that do not change its numbers (left out of the run's identity)
 _NOT_IDENTITY = ("progress", "on_step")
 
-F = TypeVar("F", bound=Callable[..., Any])
+R = TypeVar("R")
 _ACTIVE: ContextVar[Journal | None] = ContextVar("elastica_nlp_journal", default=None)
 
 
@@ -285,10 +285,13 @@ class Journal:
             self._done = True
 
 
-def checkpointable(func: F) -> F:
+def checkpointable(func: Callable[..., R]) -> Callable[..., R]:
     """Give a path driver the keyword arguments ``checkpoint`` (file) and ``resume`` (bool).
 
     The driver's own arguments, but for its callbacks, form the run's identity in the header.
+    The wrapper's ``__signature__`` shows the two keywords (``help()``, IDEs); for static type
+    checkers it is ``Callable[..., R]``, since a decorator cannot add keyword-only parameters to
+    a typed signature.
     Every :class:`~elastica_nlp.Stepper` the driver creates through ``paths._stepper`` records
     into (and replays from) the checkpoint. Callbacks ``progress`` and ``on_step`` are checked
     to be callable. Checkpoints do not nest: a checkpointed driver that calls another driver
@@ -333,7 +336,7 @@ def checkpointable(func: F) -> F:
     ]
     wrapper.__signature__ = sig.replace(parameters=params + extra)  # type: ignore[attr-defined]
     wrapper.__doc__ = (func.__doc__ or "") + _CHECKPOINT_DOC
-    return wrapper  # type: ignore[return-value]
+    return wrapper
 
 
 _CHECKPOINT_DOC = """

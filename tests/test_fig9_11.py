@@ -33,3 +33,9 @@ def test_fig9_small(tmp_path, capsys) -> None:
     sweep = json.loads((tmp_path / "fig9_11_sweep.json").read_text())
     assert len(sweep["rows"]) == summary["cases"]
     assert "(a) psi = 120 deg" in out and "(b) psi = 165 deg" in out and "ok" in out
+    # resumed, a complete sweep computes nothing and writes the same results
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix in (".csv", ".json")}
+    rc = main(["--out", str(tmp_path), "--points", "2", "--workers", "2", "--only", "fig9", "-q", "--resume"])
+    assert rc == 0
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix in (".csv", ".json")}
+    assert after == before
