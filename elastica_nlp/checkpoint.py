@@ -12,6 +12,7 @@ the uninterrupted one, bit for bit. Operations past the end of the file are solv
 The file is JSON Lines (one JSON object per line, UTF-8), format ``elastica_nlp.checkpoint/1``::
 
     {"record": "header", "format": "elastica_nlp.checkpoint/1", "package_version": "0.1.0",
+     "libraries": {"casadi": "3.8.2", "numpy": "2.3.5", "scipy": "1.16.3"},
      "run": {"driver": "load_unload", "arguments": {"channel": {...}, "direction": "push", ...}}}
     {"record": "init", "control": "force", "value": 0.0, "grid": {"nodes": 32, "substeps": 4},
      "result": STATE}
@@ -30,7 +31,7 @@ is the last one. A record is written with one ``write`` and flushed to disk (``f
 the run goes on, so after a stop the file holds every finished operation; a last line cut off
 by the stop is recognised (no newline) and dropped on resume. The header is written atomically.
 
-On resume the header must match the run (format, package version and every argument that
+On resume the header must match the run (format, package and library versions, and every argument that
 determines the numbers: channel, friction, direction, increments, grid, options, input
 history...); otherwise a ``ValueError`` names what differs. Every replayed state is checked and
 verified again on load (:func:`elastica_nlp.state.result_from_state`).
@@ -68,6 +69,27 @@ _NOT_IDENTITY = ("progress", "on_step")
 
 R = TypeVar("R")
 _ACTIVE: ContextVar[Journal | None] = ContextVar("elastica_nlp_journal", default=None)
+
+
+def libraries() -> dict[str, str]:
+    """Versions of the numerical libraries the numbers depend on (recorded with every checkpoint
+    and sweep file: a run resumed under other versions need not match an uninterrupted one)."""
+    import casadi
+    import scipy
+
+    return {"casadi": casadi.__version__, "numpy": np.__version__, "scipy": scipy.__version__}
+
+
+def check_libraries(where: str, saved: object) -> None:
+    """Refuse to resume ``where`` (a file description) under other library versions."""
+    here = libraries()
+    if saved != here:
+        old = saved if isinstance(saved, dict) else {}
+        diff = ", ".join(f"{k} {old.get(k)!r} there, {v!r} here" for k, v in here.items() if old.get(k) != v)
+        raise ValueError(
+            f"{where} was computed with other library versions ({diff}): a run resumed with them could "
+            "differ from an uninterrupted one; start it afresh"
+        )
 
 
 def active_journal() -> Journal | None:
@@ -188,6 +210,7 @@ class Journal:
                 "record": "header",
                 "format": CHECKPOINT_FORMAT,
                 "package_version": __version__,
+                "libraries": libraries(),
                 "run": self.run,
             }
             atomic_write_text(self.path, json.dumps(header, allow_nan=False) + "\n")
@@ -227,6 +250,7 @@ class Journal:
                 f"{__version__!r}: a run resumed with another version could differ from an uninterrupted "
                 "one; start it afresh"
             )
+        check_libraries(where, header.get("libraries"))
         saved = header.get("run")
         if saved != self.run:
             diff = _diff(saved if isinstance(saved, dict) else {}, self.run)  # type: ignore[arg-type]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ._validate import check_bool, check_callable, check_count, check_file_path, check_instance, describe
 from ._version import __version__
-from .checkpoint import identity
+from .checkpoint import check_libraries, identity, libraries
 from .inputs import CircularChannel, Friction
 from .io import write_json
 from .paths import max_insertion
@@ -119,6 +119,7 @@ def _rows_on_disk(out: Path) -> dict[str, dict]:
             f"{where} was written by elastica_nlp {data.get('package_version')!r}, this is {__version__!r}: "
             "its rows could differ from this version's; start the sweep afresh"
         )
+    check_libraries(where, data.get("libraries"))
     if data.get("settings") != json.loads(json.dumps(_settings())):
         raise ValueError(f"{where} was computed with other settings ({data.get('settings')!r:.200})")
     rows = data.get("rows")
@@ -147,13 +148,13 @@ def sweep_max_insertion(
         Processes to use (1: serial, in this process).
     out : path, optional
         JSON file rewritten atomically after every finished case (partial results survive);
-        format ``elastica_nlp.sweep/1``: ``{"format", "package_version", "settings", "cases",
-        "complete", "rows"}``, the rows in the order of ``cases``.
+        format ``elastica_nlp.sweep/1``: ``{"format", "package_version", "libraries", "settings",
+        "cases", "complete", "rows"}``, the rows in the order of ``cases``.
     progress : callable, optional
         Called with one line of text per finished case.
     resume : bool
-        Keep the rows already in ``out`` (from a stopped run of the same sweep, same package
-        version and settings) and compute only the missing cases. The rows returned and saved
+        Keep the rows already in ``out`` (from a stopped run of the same sweep, same package and
+        library versions and settings) and compute only the missing cases. The rows returned and saved
         are those of an uninterrupted run, bit for bit (each case is computed from scratch,
         whatever ran before it).
 
@@ -198,6 +199,7 @@ def sweep_max_insertion(
                 {
                     "format": SWEEP_FORMAT,
                     "package_version": __version__,
+                    "libraries": libraries(),
                     "settings": settings,
                     "cases": len(cases),
                     "complete": len(done_rows) == len(cases),

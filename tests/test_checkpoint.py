@@ -148,6 +148,12 @@ def test_resume_refuses_damaged_or_foreign_files(tmp_path):
     (tmp_path / "forged.jsonl").write_text(lines[0] + lines[1] + json.dumps(rec) + "\n")
     with pytest.raises(ValueError, match="does not verify"):
         load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "forged.jsonl", resume=True)
+    # written under other library versions: a resumed run need not match an uninterrupted one
+    head = json.loads(lines[0])
+    head["libraries"]["numpy"] = "1.0.0"
+    (tmp_path / "libs.jsonl").write_text(json.dumps(head) + "\n" + "".join(lines[1:]))
+    with pytest.raises(ValueError, match=r"other library versions \(numpy '1\.0\.0' there"):
+        load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "libs.jsonl", resume=True)
     (tmp_path / "plain.json").write_text('{"a": 1}\n')
     with pytest.raises(ValueError, match="not an elastica_nlp checkpoint"):
         load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "plain.json", resume=True)
@@ -170,6 +176,10 @@ def test_sweep_resume_skips_the_points_on_disk(tmp_path):
     assert saved["complete"] and saved["rows"] == json.loads(json.dumps(ref))
     with pytest.raises(ValueError, match="resume=True needs out"):
         sweep_max_insertion(cases, resume=True)
+    saved["libraries"]["scipy"] = "0.1"
+    out.write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match=r"other library versions \(scipy '0\.1' there"):
+        sweep_max_insertion(cases, out=out, resume=True)
 
 
 # -- a real process, killed ------------------------------------------------------------------------
