@@ -10,11 +10,14 @@ exactly (the "polish"), warm-started. Every returned step is verified independen
 from __future__ import annotations
 
 import math
+import signal
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import check_bool, check_enum, check_instance, check_optional
 from .channels import Channel
 from .inputs import Discretisation, Friction, SolverOptions, check_finite
 from .nlp import EquilibriumProblem, get_problem
@@ -118,59 +121,29 @@ class StepResult:
         return Guess(dict(self.values), self.shape)
 
     def to_state_dict(self) -> dict:
-        """Everything needed to rebuild this result exactly (JSON floats round-trip)."""
-        return {
-            "format": "elastica_nlp.state/1",
-            "pattern": self.pattern.contact.value,
-            "wall": None if self.pattern.wall is None else self.pattern.wall.value,
-            "wall_mode": None if self.wall_mode is None else self.wall_mode.value,
-            "clamp_mode": self.clamp_mode.value,
-            "control": self.control.value,
-            "value": self.value,
-            "reference": {"slip": self.reference.slip, "dl_B": self.reference.dl_B},
-            "values": {k: (None if math.isnan(v) else v) for k, v in self.values.items()},
-            "status": self.status,
-            "solves": [list(s) for s in self.solves],
-            "discretisation": {"nodes": self.discretisation.nodes, "substeps": self.discretisation.substeps},
-            "x": [float(a) for a in self._x],  # type: ignore[union-attr]
-            "lam_x": [float(a) for a in self._lam_x],  # type: ignore[union-attr]
-            "lam_g": [float(a) for a in self._lam_g],  # type: ignore[union-attr]
-        }
+        """Everything needed to rebuild this result exactly, and what it belongs to (JSON-ready;
+        floats round-trip). Format and fields: :mod:`elastica_nlp.state`."""
+        from .state import result_to_state
+
+        return result_to_state(self)
 
     @classmethod
     def from_state_dict(
-        cls, d: dict, channel: Channel, friction: Friction, options: SolverOptions | None = None
+        cls,
+        d: dict,
+        channel: Channel,
+        friction: Friction,
+        options: SolverOptions | None = None,
+        *,
+        control: Control | None = None,
     ) -> StepResult:
-        """Inverse of :meth:`to_state_dict`; the verification is recomputed (deterministic)."""
-        if d.get("format") != "elastica_nlp.state/1":
-            raise ValueError(
-                f"not an elastica_nlp state (format {d.get('format')!r}, expected 'elastica_nlp.state/1')"
-            )
-        pattern = Pattern(Contact(d["pattern"]), None if d["wall"] is None else d["wall"])
-        disc = Discretisation(**d["discretisation"])
-        prob = get_problem(pattern, disc, channel)
-        x = np.array(d["x"], dtype=float)
-        if x.shape != (prob.nx,):
-            raise ValueError(f"state has {x.size} variables, the {pattern.label} problem needs {prob.nx}")
-        v = {k: (math.nan if val is None else float(val)) for k, val in d["values"].items()}
-        return _assemble(
-            prob,
-            channel,
-            friction,
-            Control(d["control"]),
-            float(d["value"]),
-            None if d["wall_mode"] is None else WallMode(d["wall_mode"]),
-            ClampMode(d["clamp_mode"]),
-            Reference(**d["reference"]),
-            v,
-            x,
-            np.array(d["lam_x"], dtype=float),
-            np.array(d["lam_g"], dtype=float),
-            d["status"] == "Solve_Succeeded",
-            d["status"],
-            [tuple(s) for s in d["solves"]],
-            options or SolverOptions(),
-        )
+        """Inverse of :meth:`to_state_dict`: checks that the state belongs to ``channel`` and
+        ``friction`` (and ``control`` if given), that it is complete and finite, and verifies the
+        equilibrium again; raises ``ValueError`` naming what is wrong (:mod:`elastica_nlp.state`)."""
+        from .state import result_from_state
+
+        channel, friction = check_inputs(channel, friction)
+        return result_from_state(d, channel, friction, options, control=control)
 
     def to_dict(self) -> dict:
         """A JSON-ready summary (no arrays but the shape)."""
@@ -284,6 +257,43 @@ def _detect(
     return wall_mode, clamp_mode
 
 
+def _interruptible(solver, args: dict):
+    """Call a CasADi solver so that Ctrl-C stops the program.
+
+    CasADi polls for Ctrl-C during a solve and, when it sees one, consumes Python's pending
+    KeyboardInterrupt and returns a failed solve (``NonIpopt_Exception_Thrown``). The stepper
+    would take that for a hard step and retry, so a run could not be stopped at all. The SIGINT
+    handler is wrapped for the duration of the call to notice the interrupt, which is raised
+    again once the solver has returned.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return solver(**args)  # signal handlers live in the main thread only
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        return solver(**args)  # SIGINT ignored or default: nothing of Python's to wrap
+    seen: list[bool] = []
+
+    def note(signum, frame):
+        seen.append(True)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, note)
+    try:
+        sol = solver(**args)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if seen:
+        raise KeyboardInterrupt
+    return sol
+
+
+def check_inputs(channel: object, friction: object) -> tuple[Channel, Friction]:
+    """The channel and friction objects every entry point takes, type-checked."""
+    check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
+    check_instance("friction", friction, Friction, "e.g. Friction(mu_wall=0.5, mu_clamp=1.0)")
+    return channel, friction  # type: ignore[return-value]
+
+
 def solve_equilibrium(
     channel: Channel,
     friction: Friction,
@@ -324,17 +334,24 @@ def solve_equilibrium(
         Raise :class:`EquilibriumError` (default) when no verified equilibrium is found;
         with False the failed state is returned with ``success=False``.
     """
-    control = Control(control)
+    channel, friction = check_inputs(channel, friction)
+    check_instance("pattern", pattern, Pattern, "e.g. Pattern.free(), Pattern.point('outer')")
+    control = check_enum("control", control, Control)
     value = check_finite(
         "F_A" if control is Control.FORCE else "dl_A",
         value,
         "EI/r_o^2" if control is Control.FORCE else "r_o",
     )
-    reference = reference or Reference()
-    disc = discretisation or Discretisation()
-    opts = options or SolverOptions()
-    wall_mode = None if wall_mode is None else WallMode(wall_mode)
-    clamp_mode = None if clamp_mode is None else ClampMode(clamp_mode)
+    reference = check_optional("reference", reference, Reference) or Reference()
+    disc = check_optional("discretisation", discretisation, Discretisation) or Discretisation()
+    opts = (
+        check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)") or SolverOptions()
+    )
+    wall_mode = None if wall_mode is None else check_enum("wall_mode", wall_mode, WallMode)
+    clamp_mode = None if clamp_mode is None else check_enum("clamp_mode", clamp_mode, ClampMode)
+    if guess is not None:
+        check_instance("guess", guess, (StepResult, Guess))
+    raise_on_failure = check_bool("raise_on_failure", raise_on_failure)
     if control is Control.FORCE:
         if clamp_mode not in (None, ClampMode.STICK):
             raise ValueError(f"force control needs clamp B stuck, got clamp_mode={clamp_mode.value!r}")
@@ -393,7 +410,7 @@ def solve_equilibrium(
         args = dict(x0=x0, p=pp, lbx=lbx, ubx=ubx, lbg=prob.lbg, ubg=prob.ubg)
         if use_warm:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
-        sol = solver(**args)
+        sol = _interruptible(solver, args)
         st = solver.stats()
         status = st.get("return_status", "unknown")
         solves.append((phase, int(st.get("iter_count", -1)), status))

@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import check_callable, check_count, check_optional
 from .channels import Channel, CircularChannel
+from .checkpoint import active_journal, checkpointable
 from .equilibrium import StepResult
 from .inputs import Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
@@ -27,6 +29,7 @@ __all__ = [
     "displacement_history",
     "sinusoid",
     "sinusoid_input",
+    "sinusoid_samples",
     "ROW_COLUMNS",
 ]
 
@@ -144,11 +147,20 @@ def _channel_fields(channel: Channel) -> dict:
 
 
 def _stepper(channel, friction, control, discretisation, options) -> Stepper:
-    return Stepper(channel, friction, control=control, discretisation=discretisation, options=options)
+    # The Stepper checks the types of channel, friction, discretisation and options. Inside a
+    # driver called with checkpoint=..., it records into (and replays from) that checkpoint.
+    return Stepper(
+        channel,
+        friction,
+        control=control,
+        discretisation=discretisation,
+        options=options,
+        journal=active_journal(),
+    )
 
 
 def _direction_sign(direction: str) -> float:
-    if direction not in ("push", "pull"):
+    if not isinstance(direction, str) or direction not in ("push", "pull"):
         raise ValueError(f"direction must be 'push' (compression) or 'pull' (tension), got {direction!r}")
     return 1.0 if direction == "push" else -1.0
 
@@ -196,6 +208,7 @@ def _force_step(st, state, target, results, events, progress) -> tuple[StepperSt
     return out.state, out.stopped
 
 
+@checkpointable
 def load_unload(
     channel: Channel,
     friction: Friction,
@@ -214,6 +227,7 @@ def load_unload(
     """
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
+    check_callable("progress", progress)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
     state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress)
@@ -270,6 +284,7 @@ class MaxInsertion:
         }
 
 
+@checkpointable
 def max_insertion(
     channel: Channel,
     friction: Friction,
@@ -306,6 +321,7 @@ def max_insertion(
     )
 
 
+@checkpointable
 def displacement_history(
     channel: Channel,
     friction: Friction,
@@ -323,11 +339,21 @@ def displacement_history(
     While B slips the rod moves as a rigid body and Delta_l_B follows Delta_l_A.
     ``on_step`` is called with the partial path after every sample (e.g. to save it).
     """
-    u = np.asarray(dl_A, dtype=float)
+    if isinstance(dl_A, (str, bytes, dict)):
+        raise TypeError(f"dl_A must be a 1-D sequence of input lengths [r_o], got {type(dl_A).__name__}")
+    try:
+        u = np.asarray(dl_A, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"dl_A must be a 1-D sequence of real input lengths [r_o], got {dl_A!r:.80}"
+        ) from None
     if u.ndim != 1 or u.size == 0:
         raise ValueError(f"dl_A must be a non-empty 1-D sequence of input lengths [r_o], got shape {u.shape}")
     if not np.all(np.isfinite(u)):
         raise ValueError("dl_A must contain finite input lengths [r_o] only, got NaN or infinity")
+    check_optional("state", state, StepperState, "from Stepper.init, Stepper.resume or a StepperError")
+    check_callable("progress", progress)
+    check_callable("on_step", on_step)
     st = _stepper(channel, friction, Control.DISPLACEMENT, discretisation, options)
     if state is None:
         state = st.init(float(u[0]) if u[0] == 0.0 else 0.0)
@@ -355,19 +381,40 @@ def displacement_history(
     return path
 
 
-def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
-    """Delta_l_A(t) = amplitude sin(2 pi t), t in [0, cycles], sampled so that every reversal
-    (t = 1/4, 3/4, ...) is a sample."""
-    amplitude = check_finite("amplitude", amplitude, "r_o")
+def sinusoid_samples(cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
+    """Times t [input periods] at which a sinusoid over [0, ``cycles``] is sampled.
+
+    Every quarter period gets ``steps_per_quarter`` equal intervals, so every reversal
+    (t = 1/4, 3/4, ...) and every zero inside [0, cycles] is a sample; a last partial quarter gets
+    as many intervals as keep them no longer than a full quarter's (at least one), and the end
+    point t = cycles is always the last sample. So any cycles > 0 gives at least two samples.
+    """
     cycles = check_finite("cycles", cycles, "cycles")
-    if amplitude <= 0:
-        raise ValueError(f"amplitude must be > 0 [r_o], got {amplitude!r}")
     if cycles <= 0:
         raise ValueError(f"cycles must be > 0 [cycles], got {cycles!r}")
-    if isinstance(steps_per_quarter, bool) or not isinstance(steps_per_quarter, int) or steps_per_quarter < 1:
-        raise ValueError(f"steps_per_quarter must be an integer >= 1 [count], got {steps_per_quarter!r}")
-    n = int(round(4 * cycles * steps_per_quarter))
-    t = np.linspace(0.0, cycles, n + 1)
+    spq = check_count("steps_per_quarter", steps_per_quarter, 1)
+    quarters = 4.0 * cycles
+    whole = math.floor(quarters + 1e-9)  # a float such as 4 * 0.75 may fall an ulp short
+    rest = quarters - whole
+    if rest < 1e-9:
+        rest = 0.0  # the end is a quarter point, up to round-off
+    # full quarters: t = i / (4 spq), i = 0 .. whole * spq (the quarter points are exact)
+    t = np.arange(whole * spq + 1) / (4.0 * spq)
+    if rest > 0.0:
+        m = math.ceil(rest * spq - 1e-9)
+        t = np.concatenate([t, (whole + rest * np.arange(1, m + 1) / m) / 4.0])
+    t[-1] = cycles
+    return t
+
+
+def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12) -> np.ndarray:
+    """Delta_l_A(t) = amplitude sin(2 pi t) [r_o] at the times :func:`sinusoid_samples` gives:
+    every reversal (t = 1/4, 3/4, ...) inside [0, cycles] and the end point are samples, and the
+    extremes and zeros at quarter points are exact."""
+    amplitude = check_finite("amplitude", amplitude, "r_o")
+    if amplitude <= 0:
+        raise ValueError(f"amplitude must be > 0 [r_o], got {amplitude!r}")
+    t = sinusoid_samples(cycles, steps_per_quarter)
     x = amplitude * np.sin(2 * np.pi * t)
     # exact zeros and extremes at the quarter points
     q = np.round(t * 4, 12)
@@ -376,6 +423,7 @@ def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12)
     return x
 
 
+@checkpointable
 def sinusoid(
     channel: Channel,
     friction: Friction,
@@ -390,7 +438,7 @@ def sinusoid(
 ) -> Path:
     """Sinusoidal input Delta_l_A = amplitude sin(2 pi t) (Fig. 7); the output Delta_l_B lags."""
     u = sinusoid_input(amplitude, cycles, steps_per_quarter)
-    t = np.linspace(0.0, cycles, u.size)
+    t = sinusoid_samples(cycles, steps_per_quarter)
     path = displacement_history(
         channel,
         friction,

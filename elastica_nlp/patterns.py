@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, ClassVar
 import casadi as ca
 import numpy as np
 
+from ._validate import check_enum
 from .inputs import Wall
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -110,7 +111,7 @@ class Pattern:
     n_segments: ClassVar[int] = 1
 
     def __new__(cls, contact: Contact | str = Contact.NONE, wall: Wall | str | None = None):
-        contact = Contact(contact)
+        contact = check_enum("contact", contact, Contact)
         sub = {Contact.NONE: FreeRod, Contact.POINT: PointContact, Contact.LINE: LineContact}[contact]
         if cls is not Pattern and cls is not sub:
             raise TypeError(f"{cls.__name__} cannot be a {contact.value} contact")
@@ -122,7 +123,7 @@ class Pattern:
         else:
             if wall is None:
                 raise ValueError(f"a {contact.value} contact needs a wall ('outer' or 'inner'), got None")
-            w = Wall(wall)
+            w = check_enum("wall", wall, Wall)
         object.__setattr__(obj, "contact", contact)
         object.__setattr__(obj, "wall", w)
         return obj
@@ -151,11 +152,11 @@ class Pattern:
 
     @classmethod
     def point(cls, wall: Wall | str) -> Pattern:
-        return Pattern(Contact.POINT, Wall(wall))
+        return Pattern(Contact.POINT, check_enum("wall", wall, Wall))
 
     @classmethod
     def line(cls, wall: Wall | str) -> Pattern:
-        return Pattern(Contact.LINE, Wall(wall))
+        return Pattern(Contact.LINE, check_enum("wall", wall, Wall))
 
     @property
     def label(self) -> str:

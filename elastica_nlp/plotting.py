@@ -8,6 +8,7 @@ points carry the paper's letters (a, b, c, ...) where the paper names them.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Sequence
@@ -17,10 +18,12 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ._validate import check_file_path, check_instance, check_positive
+from .io import atomic_write_bytes
 from .paper import event_letter, output_phases, significant_events, sinusoid_times
 from .paths import Path
 
-__all__ = ["plot_cycle", "plot_sinusoid", "LETTER_KEY"]
+__all__ = ["plot_cycle", "plot_sinusoid", "plot_rod", "save_png", "LETTER_KEY"]
 
 #: What the paper's letters mean (Section 4).
 LETTER_KEY = {
@@ -58,15 +61,14 @@ def _params(p: Path, with_mu_wall: bool = True) -> str:
     return s + (rf", $\mu_l$ = {p.friction.mu_wall:g}" if with_mu_wall else "")
 
 
-def _save(fig: Figure, out_png: str | os.PathLike) -> FsPath:
-    """Render with Agg and write atomically (a reader never sees half a PNG)."""
-    out = FsPath(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
+def save_png(fig: Figure, out_png: str | os.PathLike) -> FsPath:
+    """Render ``fig`` with Agg and write it atomically (a reader never sees half a PNG), with
+    the same permissions as every other result file (:func:`elastica_nlp.io.atomic_write_bytes`)."""
+    out_png = check_file_path("out_png", out_png)
     FigureCanvasAgg(fig)
-    fig.savefig(tmp, dpi=130, format="png")
-    os.replace(tmp, out)
-    return out
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=130, format="png")
+    return atomic_write_bytes(out_png, buf.getvalue())
 
 
 def _label_points(ax, pts: Sequence[tuple], *, colour: str = "black", px: float = 14.0) -> None:
@@ -136,9 +138,17 @@ def plot_cycle(
     pathlib.Path
         The file written.
     """
-    paths = [paths] if isinstance(paths, Path) else list(paths)
+    if isinstance(paths, Path):
+        paths = [paths]
+    elif isinstance(paths, (list, tuple)):
+        paths = list(paths)
+    else:
+        check_instance("paths", paths, (Path, list, tuple), "results of load_unload")
     if not paths:
         raise ValueError("plot_cycle needs at least one path, got none")
+    for i, p in enumerate(paths):
+        check_instance(f"paths[{i}]", p, Path, "a result of load_unload")
+    check_file_path("out_png", out_png)
     fig = Figure(figsize=(9.0, 6.5), layout="constrained")
     ax = fig.add_subplot()
     pull = all(p.meta.get("direction") == "pull" for p in paths)
@@ -218,7 +228,7 @@ def plot_cycle(
         title or f"Load-unload cycle, {what} input force (cf. Fig. {fig_no}): {_params(paths[0], False)}",
         fontsize=11,
     )
-    return _save(fig, out_png)
+    return save_png(fig, out_png)
 
 
 def plot_sinusoid(
@@ -238,9 +248,12 @@ def plot_sinusoid(
     title : str, optional
         Defaults to the parameters and the output amplitudes.
     """
+    check_instance("path", path, Path, "a result of sinusoid")
+    check_file_path("out_png", out_png)
     amplitude = path.meta.get("amplitude") if amplitude is None else amplitude
     if amplitude is None:
         raise ValueError("plot_sinusoid needs the input amplitude [r_o]: pass amplitude=...")
+    amplitude = check_positive("amplitude", amplitude, "r_o")
     t = sinusoid_times(path, amplitude)
     uA, uB, F = path.column("dl_A"), path.column("dl_B"), path.column("F_A")
     phases = output_phases(path, t)
@@ -323,7 +336,7 @@ def plot_sinusoid(
     fig.suptitle(
         title or f"Sinusoidal input (cf. Fig. 7): a = {amplitude:g} $r_o$, {_params(path)}", fontsize=12
     )
-    return _save(fig, out_png)
+    return save_png(fig, out_png)
 
 
 # -- the rod in its channel ------------------------------------------------------------------------
@@ -448,4 +461,4 @@ def plot_rod(
     if title is None:
         title = ch.label if len(rs) > 1 else f"{ch.label}\ninput {rs[0].value:+.5g}: {rs[0].label}"
     ax.set_title(title, fontsize=10.5)
-    return _save(fig, out_png)
+    return save_png(fig, out_png)

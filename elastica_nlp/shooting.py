@@ -3,8 +3,8 @@
 Each contact pattern is solved by integrating the planar elastica equations (6)-(9) segment by
 segment with :func:`scipy.integrate.solve_ivp` (DOP853) and driving the boundary, contact and
 friction conditions to zero with :func:`scipy.optimize.root`. This module deliberately imports
-nothing from the package except :mod:`elastica_nlp.inputs` and :mod:`elastica_nlp.channels`, so
-that it stays an independent reference for the NLP solver.
+nothing from the package except :mod:`elastica_nlp.inputs`, :mod:`elastica_nlp.channels` (and the
+argument checks it uses), so that it stays an independent reference for the NLP solver.
 
 Conventions (``docs/model.md``, DESIGN.md "General walls")
 ----------------------------------------------------------
@@ -77,6 +77,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar, root
 
+from elastica_nlp._validate import check_instance
 from elastica_nlp.channels import Channel, CircularChannel
 from elastica_nlp.inputs import Friction, Wall, check_finite
 
@@ -501,13 +502,6 @@ def _curve_defaults(ch: Channel, case: _Case, start: dict[str, float], given: di
         start["L_CD"] = 0.1
 
 
-def _as_channel(channel: object) -> Channel:
-    """The channel, checked to be a :class:`~elastica_nlp.channels.Channel`."""
-    if isinstance(channel, Channel):
-        return channel
-    raise TypeError(f"channel must be an elastica_nlp.channels.Channel, got {type(channel).__name__}")
-
-
 def _check_args(
     contact: str, wall: Wall | str | None, wall_mode: str | None, clamp_mode: str, control: str
 ) -> Wall | None:
@@ -617,7 +611,10 @@ def shoot(
     TypeError
         If ``channel`` is not a channel.
     """
-    channel = _as_channel(channel)
+    channel = check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
+    check_instance("friction", friction, Friction, "e.g. Friction(mu_wall=0.5, mu_clamp=1.0)")
+    if guess is not None:
+        check_instance("guess", guess, dict, "values by name, e.g. a previous ShootingSolution.values")
     wall = _check_args(contact, wall, wall_mode, clamp_mode, control)
     value = check_finite("value", value, "EI/r_o^2 (force) or r_o (displacement)")
     slip_ref = check_finite("slip_ref", slip_ref, "r_o")
@@ -730,7 +727,7 @@ def rod_state(
     numpy.ndarray
         Shape (4, len(s)): theta [rad], x, y [r_o], M [EI/r_o].
     """
-    channel = _as_channel(channel)
+    channel = check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
     wall = _check_args(contact, wall, None if contact == "none" else "roll", "stick", "displacement")
     s = np.atleast_1d(np.asarray(s, float))
     # Replaying with wall_mode "roll" uses the stored mu (line) / T_C (point) exactly.
@@ -779,7 +776,7 @@ def line_contact_profile(
         [EI/r_o^3] and wall parameter u at ``s``. On the circle (closed-form path) P is the
         capstan exponential, q = sw P / rho and u the contact angle.
     """
-    channel = _as_channel(channel)
+    channel = check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
     wall = _check_args("line", wall, "roll", "stick", "displacement")
     s = np.atleast_1d(np.asarray(s, float))
     s_c, s_d = values["s_C"], values["s_D"]

@@ -19,10 +19,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ._validate import check_count, check_enum, check_instance, check_optional, check_positive
 from .channels import Channel
-from .equilibrium import Guess, Reference, StepResult, solve_equilibrium
-from .inputs import Discretisation, Friction, SolverOptions, Wall, check_finite
+from .checkpoint import Journal
+from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
+from .inputs import MAX_NODES, Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .state import CONVERGED
 
 __all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
 
@@ -102,7 +105,7 @@ class StepperError(RuntimeError):
 
 
 #: Ipopt statuses accepted when the independent verification also passes
-_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_CONVERGED = CONVERGED
 
 
 class Stepper:
@@ -114,10 +117,21 @@ class Stepper:
         Geometry and friction coefficients.
     control : {'force', 'displacement'}
         The input is F_A [EI/r_o^2] or Delta_l_A [r_o].
+    discretisation : Discretisation, optional
+        The grid to start on (default 32 x 4); refined (nodes doubled, up to four times, at
+        most :data:`~elastica_nlp.inputs.MAX_NODES`) where the verification asks for it.
+    options : SolverOptions, optional
+        Ipopt and verification settings.
     event_xtol : float
         Tolerance on the input at which transitions are located.
     max_halvings : int
         Step halvings tried when a step does not converge before giving up.
+    max_events_per_step : int
+        Transitions one step may pass before it is reported as chattering.
+    journal : Journal, optional
+        Record every finished :meth:`init` and :meth:`step` in this checkpoint, and replay the
+        ones it already holds (:mod:`elastica_nlp.checkpoint`); path drivers given
+        ``checkpoint=`` pass theirs.
     """
 
     def __init__(
@@ -131,10 +145,16 @@ class Stepper:
         event_xtol: float = 1e-10,
         max_halvings: int = 6,
         max_events_per_step: int = 16,
+        journal: Journal | None = None,
     ) -> None:
-        self.channel = channel
-        self.friction = friction
-        self.control = Control(control)
+        self.channel, self.friction = check_inputs(channel, friction)
+        self.journal = check_optional("journal", journal, Journal)
+        self.control = check_enum("control", control, Control)
+        discretisation = check_optional("discretisation", discretisation, Discretisation)
+        options = check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)")
+        event_xtol = check_positive("event_xtol", event_xtol, "input units")
+        max_halvings = check_count("max_halvings", max_halvings, 0)
+        max_events_per_step = check_count("max_events_per_step", max_events_per_step, 1)
         if (
             self.control is Control.DISPLACEMENT
             and abs(friction.mu_clamp / channel.clamp_threshold - 1.0) < 1e-9
@@ -147,6 +167,8 @@ class Stepper:
                 "than 1e-9 [dimensionless]"
             )
         self.disc = discretisation or Discretisation()
+        #: the grid asked for; ``disc`` is the grid in use (refined where needed)
+        self.requested_disc = self.disc
         self.opts = options or SolverOptions()
         self.event_xtol = event_xtol
         self.max_halvings = max_halvings
@@ -155,24 +177,67 @@ class Stepper:
         #: bound on the NLP solves one call of :meth:`step` may spend (retries, event location)
         self.max_solves_per_step = 400
         self._solves = 0
-        #: the grid is refined at most to four times the requested nodes
-        self.max_nodes = 4 * self.disc.nodes
+        #: the grid is refined at most to four times the requested nodes (and never past MAX_NODES)
+        self.max_nodes = min(4 * self.disc.nodes, MAX_NODES)
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
     def init(self, value: float = 0.0) -> StepperState:
         """The free state at input ``value`` (default: the unloaded mid-radius arc)."""
         value = check_finite("input", value)
+        if self.journal is not None:
+            rec = self.journal.replay("init", control=self.control.value, value=value)
+            if rec is not None:
+                st = self.resume(rec["result"])
+                self.disc = Discretisation(**rec["grid"])
+                return st
         r = self._solve(Pattern.free(), None, ClampMode.STICK, value, Reference(), None)
         if not r.success:
             raise StepperError(
                 f"no free equilibrium at input {value:g}: {r.message}", StepperState(r), [], []
             )
+        if self.journal is not None:
+            self.journal.record(
+                {
+                    "record": "init",
+                    "control": self.control.value,
+                    "value": value,
+                    "grid": self.disc.to_dict(),
+                    "result": r.to_state_dict(),
+                }
+            )
         return StepperState(r)
 
     def resume(self, data: dict) -> StepperState:
-        """Rebuild a state saved with :meth:`StepperState.to_dict`."""
-        return StepperState(StepResult.from_state_dict(data, self.channel, self.friction, self.opts))
+        """Rebuild a state saved with :meth:`StepperState.to_dict`, after checking it.
+
+        The state must belong to this stepper's channel, friction and control, be complete and
+        finite, and verify again as an equilibrium (:mod:`elastica_nlp.state`). Its grid must be
+        this stepper's or one the stepper's refinement reaches (nodes doubled, at most
+        ``max_nodes``); the stepper continues on that grid, as it would have without the stop.
+
+        Raises
+        ------
+        TypeError
+            ``data`` is not a dictionary.
+        ValueError
+            Naming what differs or is wrong.
+        """
+        r = StepResult.from_state_dict(data, self.channel, self.friction, self.opts, control=self.control)
+        self._adopt_grid(r.discretisation)
+        return StepperState(r)
+
+    def _adopt_grid(self, disc: Discretisation) -> None:
+        """Continue on ``disc``: the requested grid or a refinement of it."""
+        n, n0 = disc.nodes, self.requested_disc.nodes
+        reachable = n0 <= n <= self.max_nodes and n % n0 == 0 and ((n // n0) & (n // n0 - 1)) == 0
+        if disc.substeps != self.requested_disc.substeps or not reachable:
+            raise ValueError(
+                f"state was computed on a {disc.nodes} x {disc.substeps} grid, which this stepper "
+                f"({n0} x {self.requested_disc.substeps}, refined up to {self.max_nodes} nodes) "
+                "does not reach: use the discretisation of the run that saved it"
+            )
+        self.disc = disc
 
     # -- one solve -----------------------------------------------------------------------
     def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:
@@ -204,7 +269,7 @@ class Stepper:
             r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
-            and self.disc.nodes < self.max_nodes
+            and 2 * self.disc.nodes <= self.max_nodes
             and all(p.startswith("residual") for p in r.verification.problems)
             # a grid effect is a residual near the tolerance, not a wrong solution
             and r.verification.max_residual < 1e3 * self.opts.verify_tol
@@ -252,10 +317,17 @@ class Stepper:
     # -- stepping ------------------------------------------------------------------------
     def step(self, state: StepperState, target: float) -> StepOutcome:
         """Advance from ``state`` to input ``target``, locating every transition on the way."""
+        check_instance("state", state, StepperState, "from Stepper.init, Stepper.resume or a previous step")
         target = check_finite("input target", target)
+        if self.journal is not None:
+            rec = self.journal.replay(
+                "step", control=self.control.value, **{"from": state.input}, target=target
+            )
+            if rec is not None:
+                return self._replayed(rec, state)
         self._solves = 0
         try:
-            return self._step(state, target)
+            out = self._step(state, target)
         except _BudgetExhausted:
             raise StepperError(
                 f"gave up between inputs {state.input:.10g} and {target:.10g} after "
@@ -265,6 +337,53 @@ class Stepper:
                 [],
                 kind="no_convergence",
             ) from None
+        if self.journal is not None:
+            self._record(state, target, out)
+        return out
+
+    # -- checkpoint ---------------------------------------------------------------------
+    def _record(self, state: StepperState, target: float, out: StepOutcome) -> None:
+        index = {id(r): i for i, r in enumerate(out.results)}
+        self.journal.record(  # type: ignore[union-attr]
+            {
+                "record": "step",
+                "control": self.control.value,
+                "from": state.input,
+                "target": target,
+                "grid": self.disc.to_dict(),
+                "results": [r.to_state_dict() for r in out.results],
+                "events": [
+                    {
+                        "kind": e.kind,
+                        "input": e.input,
+                        "before": e.before,
+                        "after": e.after,
+                        "result": index[id(e.result)],
+                    }
+                    for e in out.events
+                ],  # fmt: skip
+                "state": index.get(id(out.state.result)),
+                "stopped": out.stopped,
+            }
+        )
+
+    def _replayed(self, rec: dict, state: StepperState) -> StepOutcome:
+        """The outcome of a recorded step, every equilibrium checked and verified on load."""
+        try:
+            results = [self.resume(d).result for d in rec["results"]]
+            events = [
+                Event(e["kind"], float(e["input"]), e["before"], e["after"], results[e["result"]])
+                for e in rec["events"]
+            ]
+            new = state if rec["state"] is None else StepperState(results[rec["state"]])
+            stopped = bool(rec["stopped"])
+            self.disc = Discretisation(**rec["grid"])
+        except (KeyError, TypeError, IndexError) as exc:
+            raise ValueError(
+                f"checkpoint {str(self.journal.path)!r} holds a malformed step record: "  # type: ignore[union-attr]
+                f"{type(exc).__name__} {exc}"
+            ) from None
+        return StepOutcome(new, events, results, stopped)
 
     def _step(self, state: StepperState, target: float) -> StepOutcome:
         cur = state

@@ -89,6 +89,11 @@ class Channel(ABC):
     def from_dict(cls, d: dict) -> Channel:
         """Build from :meth:`to_dict` output (validated)."""
 
+    def identity(self) -> dict:
+        """What a saved state compares to decide whether it belongs to this channel: exact
+        parameters (the TOML description for channels without NLP parameters)."""
+        return {"kind": self.kind, "parameters": list(self.parameters()), "description": self.record()}
+
     def record(self) -> dict:
         """What result files record of the channel: :meth:`to_dict`, or for a channel built from
         Python callables its kind and label."""

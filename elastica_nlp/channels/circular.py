@@ -15,11 +15,21 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..validation import check_range as _check_range
+from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
 from .walls import ArcWall, Wall
 
-__all__ = ["CircularChannel"]
+__all__ = ["CircularChannel", "PSI_RANGE_REASON"]
+
+#: Why the span angle must stay below 180 deg (the message of a rejected psi).
+PSI_RANGE_REASON = (
+    "the clamps hold the rod at tangent angles +-psi/2 to the chord AB; at psi = 180 deg both are "
+    "perpendicular to it, so an axial force at A has no component along AB and the symmetric free rod "
+    "would need an infinite force along the chord (F_A / cos(psi/2)); beyond 180 deg its sign and that "
+    "of the clamp-friction threshold cot(psi/2) reverse. The model (Liu & Chen 2012) holds for "
+    "0 < psi < 180 deg"
+)
+
 
 
 def _centre(p):
@@ -45,7 +55,8 @@ class CircularChannel(Channel):
     Parameters
     ----------
     psi : float
-        Span angle [rad], in (0, pi). Use :meth:`from_degrees` to give degrees.
+        Span angle [rad], in (0, pi), i.e. (0, 180) deg: see :data:`PSI_RANGE_REASON`. Use
+        :meth:`from_degrees` to give degrees.
     eta : float
         Radius ratio r_i/r_o [-], in (0, 1).
     """
@@ -58,16 +69,23 @@ class CircularChannel(Channel):
     scalar_clearance = True
 
     def __post_init__(self) -> None:
-        psi = _check_range("psi", self.psi, 0.0, 2 * math.pi, "rad")
+        psi = _check_range("psi", self.psi, 0.0, math.pi, "rad", why=PSI_RANGE_REASON)
         eta = _check_range("eta", self.eta, 0.0, 1.0, "dimensionless, r_i/r_o")
         object.__setattr__(self, "psi", psi)
         object.__setattr__(self, "eta", eta)
 
     @classmethod
     def from_degrees(cls, psi_deg: float, eta: float) -> CircularChannel:
-        """Build from a span angle in degrees [deg], in (0, 360)."""
-        psi_deg = _check_range("psi_deg", psi_deg, 0.0, 360.0, "deg")
-        return cls(psi=math.radians(psi_deg), eta=eta)
+        """Build from a span angle in degrees [deg], in (0, 180).
+
+        The channel remembers ``psi_deg`` as given, so that results echo the user's 120 rather
+        than ``math.degrees(math.radians(120)) = 119.99999999999999``.
+        """
+        psi_deg = _check_range("psi_deg", psi_deg, 0.0, 180.0, "deg", why=PSI_RANGE_REASON)
+        channel = cls(psi=math.radians(psi_deg), eta=eta)
+        # not a dataclass field: equality, hashing and the state files depend on psi alone
+        object.__setattr__(channel, "_psi_deg", psi_deg)
+        return channel
 
     # -- channel interface -------------------------------------------------------------------------
     def parameters(self) -> tuple[float, ...]:
@@ -75,6 +93,10 @@ class CircularChannel(Channel):
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "psi_deg": self.psi_deg, "eta": self.eta}
+
+    def identity(self) -> dict:
+        """What a saved state compares: the exact span angle in radians and eta."""
+        return {"kind": self.kind, "psi": self.psi, "eta": self.eta}
 
     @classmethod
     def from_dict(cls, d: dict) -> CircularChannel:
@@ -105,7 +127,9 @@ class CircularChannel(Channel):
     # -- closed forms (numeric) ----------------------------------------------------------------------
     @property
     def psi_deg(self) -> float:
-        return math.degrees(self.psi)
+        """Span angle [deg]: the value given to :meth:`from_degrees`, else degrees(psi)."""
+        given = self.__dict__.get("_psi_deg")
+        return given if given is not None else math.degrees(self.psi)
 
     def radius(self, wall: Wall) -> float:
         """Wall radius rho [-]: 1 for the outer wall, eta for the inner wall."""

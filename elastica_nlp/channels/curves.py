@@ -14,8 +14,8 @@ from collections.abc import Callable, Hashable, Sequence
 import casadi as ca
 import numpy as np
 
-from ..validation import check_finite
-from ..validation import check_range as _check_range
+from .._validate import check_finite
+from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
 from .walls import CurveWall, Wall
 
