@@ -39,10 +39,11 @@ from pathlib import Path as FsPath
 
 from ._validate import check_count, check_positive
 from ._version import __version__
+from .channels import Channel, CircularChannel, load_channel
 from .checkpoint import checkpoint_info
 from .config import load_config
 from .equilibrium import EquilibriumError
-from .inputs import MAX_NODES, MAX_SUBSTEPS, CircularChannel, Discretisation, Friction
+from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
 from .io import clean, write_json
 from .paper import (
     UNITS,
@@ -112,9 +113,22 @@ def _add_numerics(p: argparse.ArgumentParser) -> None:
 def _add_physics(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("channel and friction (dimensionless)")
     g.add_argument(
-        "--psi-deg", type=float, default=150.0, help="span angle psi [deg], in (0, 180) (default 150)"
+        "--channel",
+        type=FsPath,
+        default=None,
+        metavar="FILE.toml",
+        help="channel shape from a TOML file (kind = circular, elliptic or centreline; see README); "
+        "instead of --psi-deg/--eta",
     )
-    g.add_argument("--eta", type=float, default=0.8, help="radius ratio r_i/r_o [-], in (0, 1) (default 0.8)")
+    g.add_argument(
+        "--psi-deg",
+        type=float,
+        default=None,
+        help="span angle psi [deg] of the paper's circular channel, in (0, 180) (default 150)",
+    )
+    g.add_argument(
+        "--eta", type=float, default=None, help="radius ratio r_i/r_o [-], in (0, 1) (default 0.8)"
+    )
     g.add_argument("--mu-wall", type=float, default=0.5, help="wall friction mu_l [-] (default 0.5)")
     g.add_argument("--mu-clamp", type=float, default=1.0, help="friction at clamp B, mu_B [-] (default 1.0)")
     g.add_argument(
@@ -264,13 +278,27 @@ def _disc(args) -> Discretisation | None:
     return Discretisation(**kw) if kw else None
 
 
-def _inputs(args) -> tuple[CircularChannel, Friction, Discretisation | None]:
-    channel = CircularChannel.from_degrees(args.psi_deg, args.eta)
+def _inputs(args) -> tuple[Channel, Friction, Discretisation | None]:
+    if args.channel is not None:
+        if args.psi_deg is not None or args.eta is not None:
+            raise ValueError(
+                f"give the channel either as a file (--channel {args.channel}) or as the paper's circle "
+                "(--psi-deg, --eta), not both"
+            )
+        channel: Channel = load_channel(args.channel)
+    else:
+        psi_deg = 150.0 if args.psi_deg is None else args.psi_deg
+        channel = CircularChannel.from_degrees(psi_deg, 0.8 if args.eta is None else args.eta)
     friction = Friction(mu_wall=args.mu_wall, mu_clamp=args.mu_clamp)
     disc = _disc(args)
-    if args.bench and not math.isclose(channel.eta, PAPER_BENCH.eta, rel_tol=1e-9):
+    if disc is not None:
+        channel.check_discretisation(disc.nodes)
+    if args.bench and not (
+        isinstance(channel, CircularChannel) and math.isclose(channel.eta, PAPER_BENCH.eta)
+    ):
         raise ValueError(
-            f"eta must be {PAPER_BENCH.eta:.4g} for --bench (r_i/r_o = 8 cm / 10 cm), got {channel.eta!r}"
+            "--bench needs the paper's circular channel with eta = 0.8 (r_i/r_o = 8 cm / 10 cm), got "
+            f"{channel.label}"
         )
     return channel, friction, disc
 
@@ -350,11 +378,27 @@ def _fmt(x: float | None, digits: int = 6) -> str:
     return "none" if x is None else f"{x:.{digits}f}"
 
 
-def _header(kind: str, channel: CircularChannel, friction: Friction) -> str:
-    return (
-        f"{kind}: psi = {channel.psi_deg:g} deg, eta = {channel.eta:g}, "
-        f"mu_wall = {friction.mu_wall:g}, mu_clamp = {friction.mu_clamp:g}"
+def _header(kind: str, channel: Channel, friction: Friction) -> str:
+    shape = (
+        f"psi = {channel.psi_deg:g} deg, eta = {channel.eta:g}"
+        if isinstance(channel, CircularChannel)
+        else channel.label
     )
+    return f"{kind}: {shape}, mu_wall = {friction.mu_wall:g}, mu_clamp = {friction.mu_clamp:g}"
+
+
+def _write_rods(path: Path, out: FsPath | None, stem: str) -> list[str]:
+    """The rod in its channel at every located transition, one PNG each in ``out``/rods."""
+    if out is None:
+        return []
+    from .plotting import plot_rod
+
+    files = []
+    for k, e in enumerate(path.events):
+        f = out / "rods" / f"{stem}_{k:02d}_{e.kind}.png"
+        plot_rod(e.result, f, title=f"{path.channel.label}\n{e.kind} at input {e.input:+.6g}: {e.after}")
+        files.append(str(f))
+    return files
 
 
 def _event_lines(path: Path) -> list[str]:
@@ -442,15 +486,17 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
         write_json(stem.with_suffix(".json"), d)
         m.path.to_csv(stem.with_suffix(".csv"))
         d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv")), str(ck)]
+        d["files"] += _write_rods(m.path, args.out, f"max_insertion_{args.direction}")
     if args.json:
         _print_json(d)
         return 0
     print(_header(f"Delta_l_max^({sup}) ({args.direction})", channel, friction))
     if m.dl_max is None:
-        cot = 1.0 / math.tan(channel.psi / 2)
+        cot = channel.clamp_threshold
         print(
             f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
-            f"(mu_clamp = {friction.mu_clamp:g} < cot(psi/2) = {cot:.4f})"
+            f"(mu_clamp = {friction.mu_clamp:g} < the clamp threshold {cot:.4f}"
+            f"{', cot(psi/2)' if isinstance(channel, CircularChannel) else ''})"
         )
     else:
         print(f"  dl_max = {m.dl_max:.6f} r_o")
@@ -512,6 +558,7 @@ def _cmd_cycle(args, progress: Progress) -> int:
         p.to_csv(stem.with_suffix(".csv"))
         plot_cycle(p, stem.with_suffix(".png"))
         s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")] + [str(ck)]
+        s["files"] += _write_rods(p, args.out, f"cycle_{args.direction}")
         write_json(stem.with_suffix(".json"), s)
     if args.json:
         _print_json(s)
@@ -586,6 +633,7 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
         write_paths_csv(out / "sinusoid.csv", [p], [t])
         plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
         s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")] + [str(ck)]
+        s["files"] += _write_rods(p, out, "sinusoid")
         write_json(out / "sinusoid.json", s)
     if args.json:
         _print_json(s)

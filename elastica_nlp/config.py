@@ -19,6 +19,7 @@ __all__ = ["CONFIG_KEYS", "load_config"]
 
 #: key -> (type, unit) accepted in a configuration file
 CONFIG_KEYS: dict[str, tuple[type, str]] = {
+    "channel": (str, "path of a channel TOML file"),
     "psi_deg": (float, "deg"),
     "eta": (float, "dimensionless, r_i/r_o"),
     "mu_wall": (float, "dimensionless"),

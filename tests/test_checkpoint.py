@@ -211,7 +211,7 @@ def _run_and_stop(cmd: list[str], checkpoint: Path, lines: int, sig: int, timeou
 
 
 def _files(folder: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 @pytest.mark.slow

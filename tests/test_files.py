@@ -40,7 +40,7 @@ def cycle_files(tmp_path_factory):
     runs = []
     for _ in range(2):
         assert main(["cycle", "--dF", "1.0", "--out", str(out), "-q"]) == 0
-        runs.append({p.name: p.read_bytes() for p in sorted(out.iterdir())})
+        runs.append({str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()})
     return out, runs
 
 
@@ -73,14 +73,17 @@ def test_result_files_hold_no_timings(cycle_files):
 
 
 def test_same_run_same_bytes(cycle_files):
-    """Two runs of the same command give byte-identical CSV, JSON, PNG and checkpoint files."""
+    """Two runs of the same command give byte-identical CSV, JSON, PNG and checkpoint files, and
+    rod-in-channel plots (one per located transition)."""
     _, (first, second) = cycle_files
-    assert set(first) == {
+    rods = {n for n in first if n.startswith("rods/")}
+    assert set(first) - rods == {
         "cycle_push.csv",
         "cycle_push.json",
         "cycle_push.png",
         "cycle_push.checkpoint.jsonl",
     }
+    assert len(rods) >= 6 and all(n.endswith(".png") for n in rods)
     for name in first:
         assert first[name] == second[name], name
 
