@@ -275,3 +275,26 @@ def test_binary_and_missing_toml(tmp_path) -> None:
         load_channel(tmp_path / "absent.toml")
     with pytest.raises(ChannelError, match="kind"):
         channel_from_dict({"psi_deg": 150})
+
+
+@pytest.mark.slow
+def test_users_own_walls_reproduce_the_built_in_ellipse() -> None:
+    """The README's worked example: the elliptic bend written by hand as a ParametricChannel (other
+    coordinates, no NLP parameters) gives the built-in EllipticChannel's Delta_l_max."""
+    from elastica_nlp import Friction, max_insertion
+
+    b, half = 1.1, math.radians(75)
+    th = math.atan2(b * math.sin(half), math.cos(half))
+    ch = ParametricChannel(
+        outer=lambda u: (ca.sin(u), b * ca.cos(u)),
+        inner=lambda u: (0.8 * ca.sin(u), 0.8 * b * ca.cos(u)),
+        outer_range=(-half, half),
+        inner_range=(-half, half),
+        clamp_a=(-0.9 * math.sin(half), 0.9 * b * math.cos(half), th),
+        clamp_b=(0.9 * math.sin(half), 0.9 * b * math.cos(half), -th),
+    )
+    fr = Friction(0.5, 1.0)
+    mine = max_insertion(ch, fr, dF=0.5)
+    built_in = max_insertion(EllipticChannel(150.0, 0.8, b), fr, dF=0.5)
+    assert mine.dl_max == pytest.approx(built_in.dl_max, abs=1e-9)
+    assert [e.kind for e in mine.path.events] == [e.kind for e in built_in.path.events]
