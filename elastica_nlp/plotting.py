@@ -19,30 +19,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ._validate import check_file_path, check_instance, check_positive
+from .analysis import LETTER_KEY, event_letter, output_phases, significant_events, sinusoid_times
 from .io import atomic_write_bytes
-from .paper import event_letter, output_phases, significant_events, sinusoid_times
 from .paths import Path
 
 __all__ = ["plot_cycle", "plot_sinusoid", "plot_rod", "save_png", "LETTER_KEY"]
-
-#: What the paper's letters mean (Section 4).
-LETTER_KEY = {
-    "a": "contact / separation, outer wall",
-    "b": "rolling -> sliding point contact",
-    "c": "point -> line contact",
-    "d": "B slips (loading stops)",
-    "e": "line -> point contact",
-    "f": "rolling -> sliding point contact",
-    "g": "point <-> line contact",
-    "h": "B slips (loading stops)",
-    "i": "contact / separation, inner wall",
-    "j": "point -> line contact",
-    "k": "B slips (loading stops)",
-    "l": "rolling -> sliding line contact",
-    "m": "line -> point contact",
-    "n": "point <-> line contact",
-    "o": "B slips (loading stops)",
-}
 
 _DL = r"$\Delta l$ [$r_o$]"
 _FA = r"$F_A$ [$EI/r_o^2$]"
