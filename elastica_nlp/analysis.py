@@ -91,6 +91,7 @@ LETTER_KEY = {
     "o": "B slips (loading stops)",
 }
 
+
 # -- event letters -------------------------------------------------------------------------
 def _event_wall(e: Event) -> str | None:
     if e.kind == "contact_outer":

@@ -20,6 +20,7 @@ import numpy as np
 from ._validate import check_bool, check_enum, check_instance, check_optional
 from .channels import Channel
 from .inputs import Discretisation, Friction, SolverOptions, check_finite
+from .newton import square_system
 from .nlp import EquilibriumProblem, get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .verify import Shape, Verification, verify
@@ -103,6 +104,10 @@ class StepResult:
     _x: np.ndarray | None = field(default=None, repr=False)
     _lam_x: np.ndarray | None = field(default=None, repr=False)
     _lam_g: np.ndarray | None = field(default=None, repr=False)
+    #: d(x)/d(input) along the branch at this solution (from the Newton system) and the fixed set it
+    #: belongs to: the predictor of the next step on the same branch
+    _tangent: np.ndarray | None = field(default=None, repr=False)
+    _tangent_key: bytes | None = field(default=None, repr=False)
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]
@@ -429,34 +434,44 @@ def solve_equilibrium(
         lam_x0, lam_g0 = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
     elif pattern.contact is not Contact.NONE and wall_mode is None:
         wall_mode = WallMode.SLIDE_FWD  # mu_l = 0: frictionless, labelled by the slip direction below
-    # the polish: active set fixed by bounds, complementarity constraints switched off (tau large)
-    sol, ok, status, pp = run(x0, lam_x0, lam_g0, wall_mode, clamp_mode, 1e6, "polish")
-    x = np.asarray(sol["x"]).ravel()
-    v = prob.evaluate(x, pp)
-    v["dl"] = v["dl_A"] - v["dl_B"]
-    if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
-        wall_mode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
-    if pattern.contact is Contact.POINT:
-        v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
-
-    res = _assemble(
-        prob,
-        channel,
-        friction,
-        control,
-        value,
-        wall_mode,
-        clamp_mode,
-        reference,
-        v,
-        x,
-        np.asarray(sol["lam_x"]).ravel(),
-        np.asarray(sol["lam_g"]).ravel(),
-        ok,
-        status,
-        solves,
-        opts,
+    # the polish: active set fixed by bounds, complementarity constraints switched off (tau large).
+    # With every mode fixed the equalities are a square system: Newton first, Ipopt as the fallback.
+    newton = _newton(
+        prob, channel, friction, control, value, wall_mode, clamp_mode, x0, p, i_tau, guess, opts
     )
+
+    def finish(x, lam_x, lam_g, ok, status, pp, wmode):
+        v = prob.evaluate(x, pp)
+        v["dl"] = v["dl_A"] - v["dl_B"]
+        if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
+            wmode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
+        if pattern.contact is Contact.POINT:
+            v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
+        return _assemble(
+            prob, channel, friction, control, value, wmode, clamp_mode, reference, v, x, lam_x, lam_g, ok,
+            status, solves, opts,
+        )  # fmt: skip
+
+    res = None
+    if newton is not None:
+        nres, key = newton
+        solves.append(("newton", nres.iterations, "Newton_Converged" if nres.converged else "Newton_Failed"))
+        if nres.converged:
+            pp = p.copy()
+            pp[i_tau] = 1e6
+            # the square system's multipliers vanish (zero objective, nonsingular Jacobian)
+            zeros = (np.zeros(prob.nx), np.zeros(prob.lbg.size))
+            res = finish(nres.x, *zeros, True, "Newton_Converged", pp, wall_mode)
+            if res.verification.accurate:
+                res._tangent, res._tangent_key = nres.tangent, key
+            else:
+                # a root the independent verification does not confirm is not used: Ipopt decides
+                solves[-1] = ("newton", nres.iterations, "Newton_Unverified")
+                res = None
+    if res is None:
+        sol, ok, status, pp = run(x0, lam_x0, lam_g0, wall_mode, clamp_mode, 1e6, "polish")
+        lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        res = finish(np.asarray(sol["x"]).ravel(), *lam, ok, status, pp, wall_mode)
     if not res.success and raise_on_failure:
         raise EquilibriumError(
             f"no verified equilibrium for {pattern.label}, {control.value} control "
@@ -464,6 +479,31 @@ def solve_equilibrium(
             res,
         )
     return res
+
+
+def _newton(prob, channel, friction, control, value, wall_mode, clamp_mode, x0, p, i_tau, guess, opts):
+    """Newton on the square system of the fixed modes, from the branch predictor where the guess
+    carries a tangent of the same system; (NewtonResult, system key) or None if not applicable."""
+    if not opts.newton:
+        return None
+    lbx, ubx = _bounds(prob, channel, friction, control, value, wall_mode, clamp_mode)
+    name = "F_A" if control is Control.FORCE else "dl_A"
+    sq = square_system(prob, lbx, ubx, name)
+    if sq is None:
+        return None
+    key = (lbx == ubx).tobytes()
+    start = np.clip(x0, lbx, ubx)
+    if (
+        isinstance(guess, StepResult)
+        and guess._tangent is not None
+        and guess._tangent_key == key
+        and guess.pattern == prob.pattern
+        and guess.discretisation == prob.disc
+    ):
+        start = np.clip(guess._x + (value - guess.value) * guess._tangent, lbx, ubx)
+    pp = p.copy()
+    pp[i_tau] = 1e6
+    return sq.solve(start, pp, lbx=lbx, ubx=ubx, tol=opts.tol), key
 
 
 def _assemble(

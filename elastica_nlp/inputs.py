@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ._validate import check_count, check_finite
+from ._validate import check_bool, check_count, check_finite
 from ._validate import check_range as _check_range
 
 __all__ = [
@@ -113,6 +113,9 @@ class SolverOptions:
         Relaxation tau of the complementarity products d*a <= tau in the deciding solve.
     print_level : int
         Ipopt print level (0 silent ... 12).
+    newton : bool
+        Solve the square system of a fixed active set by Newton's method first (Ipopt remains the
+        fallback and decides undetermined friction modes); False: Ipopt only.
     """
 
     tol: float = 1e-12
@@ -120,6 +123,7 @@ class SolverOptions:
     verify_tol: float = 1e-6
     complementarity_relax: float = 1e-11
     print_level: int = 0
+    newton: bool = True
 
     def __post_init__(self) -> None:
         for name, hi in (("tol", 1e-2), ("verify_tol", 1.0), ("complementarity_relax", 1e-2)):
@@ -129,6 +133,7 @@ class SolverOptions:
             object.__setattr__(self, name, v)
         object.__setattr__(self, "max_iter", check_count("max_iter", self.max_iter, 1))
         object.__setattr__(self, "print_level", check_count("print_level", self.print_level, 0, 12))
+        object.__setattr__(self, "newton", check_bool("newton", self.newton))
 
     def to_dict(self) -> dict:
         return {
@@ -137,6 +142,7 @@ class SolverOptions:
             "verify_tol": self.verify_tol,
             "complementarity_relax": self.complementarity_relax,
             "print_level": self.print_level,
+            "newton": self.newton,
         }
 
 

@@ -51,7 +51,8 @@ __all__ = [
 
 STATE_FORMAT = "elastica_nlp.state/2"
 #: Ipopt statuses of a converged solve (the verification decides whether it is an equilibrium)
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: statuses of a converged solve: Ipopt's, and Newton's on the square system (elastica_nlp.newton)
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Newton_Converged")
 
 _FIELDS = (
     "format", "package_version", "inputs", "pattern", "wall", "wall_mode", "clamp_mode", "value",
@@ -60,9 +61,7 @@ _FIELDS = (
 _INPUT_FIELDS = ("channel", "friction", "control", "discretisation")
 
 
-def state_inputs(
-    channel: Channel, friction: Friction, control: Control, disc: Discretisation
-) -> dict:
+def state_inputs(channel: Channel, friction: Friction, control: Control, disc: Discretisation) -> dict:
     """What a state belongs to, as written in its ``inputs`` field."""
     return {
         "channel": channel.identity(),

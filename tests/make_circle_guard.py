@@ -92,16 +92,28 @@ def digest(values: list) -> str:
     return hashlib.sha256(arr.tobytes()).hexdigest()
 
 
+def _ipopt_only() -> dict:
+    """Options of the Ipopt-only path: the refactor is guarded on the solver of the recording (the
+    Newton solves of issue 9 are compared with Ipopt in tests/test_speed.py)."""
+    from elastica_nlp import SolverOptions
+
+    try:
+        return {"options": SolverOptions(newton=False)}
+    except TypeError:  # before Newton existed
+        return {}
+
+
 def path_records() -> dict:
     from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
 
     ch = CircularChannel.from_degrees(150.0, 0.8)
+    fr = Friction(0.5, 1.0)
+    kw = _ipopt_only()
     runs = {
-        "push_mu0.5_dF0.5": lambda: load_unload(ch, Friction(0.5, 1.0), direction="push", dF=0.5),
-        "pull_mu0.5_dF1": lambda: load_unload(ch, Friction(0.5, 1.0), direction="pull", dF=1.0),
-        "sinusoid_a0.3_c1_q3": lambda: sinusoid(ch, Friction(0.5, 1.0), amplitude=0.3, cycles=1.0,
-                                                steps_per_quarter=3),
-    }  # fmt: skip
+        "push_mu0.5_dF0.5": lambda: load_unload(ch, fr, direction="push", dF=0.5, **kw),
+        "pull_mu0.5_dF1": lambda: load_unload(ch, fr, direction="pull", dF=1.0, **kw),
+        "sinusoid_a0.3_c1_q3": lambda: sinusoid(ch, fr, amplitude=0.3, cycles=1.0, steps_per_quarter=3, **kw),
+    }
     out = {}
     for name, run in runs.items():
         p = run()

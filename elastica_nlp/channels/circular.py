@@ -31,7 +31,6 @@ PSI_RANGE_REASON = (
 )
 
 
-
 def _centre(p):
     psi, eta = p[0], p[1]
     return 0.5 * (1 + eta) * ca.sin(psi / 2), -0.5 * (1 + eta) * ca.cos(psi / 2)

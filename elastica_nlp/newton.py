@@ -1,0 +1,178 @@
+"""Newton's method on the square system of a fixed active set (issue 9).
+
+With the contact pattern and the friction modes fixed, every inequality of the equilibrium NLP is
+inactive and the variables are either fixed by bounds (the input, the slacks of the fixed modes) or
+free: the equality constraints are a square nonlinear system in the free variables (276 equations in
+276 unknowns for a contact pattern on the default 32 x 4 grid). Ipopt solves it as an NLP; Newton
+solves it directly:
+
+- the residual and its sparse Jacobian come from the MX twin of the NLP
+  (:meth:`~elastica_nlp.nlp.EquilibriumProblem.equalities_mx`), with every shooting segment one call
+  of the compiled interval (:mod:`elastica_nlp.compiled`);
+- the linear systems use CasADi's sparse QR with its symbolic factorisation done once per system;
+- the step is damped by a backtracking line search on the residual's max norm;
+- the tangent dx/du of the branch (u the input) is returned too, so that the next step along a path
+  starts from the predictor x + (u' - u) dx/du.
+
+A result is accepted only when the residual is below the tolerance, every value is finite and the
+bounded variables are inside their bounds; otherwise the caller falls back to Ipopt. Either way the
+equilibrium is then verified independently (:mod:`elastica_nlp.verify`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["SquareSystem", "NewtonResult", "square_system"]
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of :meth:`SquareSystem.solve`."""
+
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    tangent: np.ndarray | None
+    message: str
+
+
+class SquareSystem:
+    """The equality constraints of one NLP in its free variables, for one pattern of fixed bounds.
+
+    Parameters
+    ----------
+    prob : EquilibriumProblem
+        The problem (its MX twin is built on first use).
+    fixed : numpy bool array
+        Variables fixed by their bounds (lbx == ubx).
+    input_index : int
+        Index of the controlled input (F_A or dl_A) among all variables, for the branch tangent.
+    """
+
+    def __init__(self, prob, fixed: np.ndarray, input_index: int) -> None:
+        x, p, g = prob.equalities_mx()
+        self.free = np.flatnonzero(~fixed)
+        self.fix = np.flatnonzero(fixed)
+        if g.numel() != self.free.size:
+            raise ValueError(f"not square: {g.numel()} equations in {self.free.size} free variables")
+        self.input_col = int(np.flatnonzero(self.fix == input_index)[0])
+        xf = ca.MX.sym("xf", self.free.size)
+        xk = ca.MX.sym("xk", self.fix.size)
+        # x = P_f xf + P_k xk, as sparse selection matrices (the MX graph takes whole vectors)
+        nx = prob.nx
+        Pf = ca.DM(
+            ca.Sparsity.triplet(nx, self.free.size, self.free.tolist(), list(range(self.free.size))), 1.0
+        )
+        Pk = ca.DM(ca.Sparsity.triplet(nx, self.fix.size, self.fix.tolist(), list(range(self.fix.size))), 1.0)
+        full = ca.mtimes(Pf, xf) + ca.mtimes(Pk, xk)
+        fg = ca.Function("g_eq", [x, p], [g])
+        r = fg(full, p)
+        J = ca.jacobian(r, xf)
+        Jk = ca.jacobian(r, xk)[:, self.input_col]
+        self._res = ca.Function("newton_res", [xf, xk, p], [r])
+        self._sys = ca.Function("newton_sys", [xf, xk, p], [r, J])
+        self._dinput = ca.Function("newton_du", [xf, xk, p], [Jk])
+        self._linsol = ca.Linsol("newton_qr", "qr", J.sparsity())
+        self._factored = False
+
+    def _solve_linear(self, J, rhs) -> np.ndarray:
+        if not self._factored:
+            self._linsol.sfact(J)
+            self._factored = True
+        self._linsol.nfact(J)
+        return np.asarray(self._linsol.solve(J, rhs)).ravel()
+
+    def solve(
+        self,
+        x0: np.ndarray,
+        p: np.ndarray,
+        *,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        tol: float = 1e-12,
+        max_iter: int = 25,
+    ) -> NewtonResult:
+        """Damped Newton from ``x0`` (all variables; the fixed ones are taken from ``lbx``)."""
+        xk = lbx[self.fix]
+        xf = np.array(x0[self.free], dtype=float)
+        scale = max(1.0, float(np.max(np.abs(xf))) if xf.size else 1.0)
+        r, J = self._sys(xf, xk, p)
+        r = np.asarray(r).ravel()
+        nr = float(np.max(np.abs(r))) if r.size else 0.0
+        it = 0
+        msg = "converged"
+        while not nr <= tol * scale:
+            if it >= max_iter or not math.isfinite(nr):
+                msg = f"no convergence in {it} Newton iterations (residual {nr:.3g})"
+                break
+            try:
+                dx = self._solve_linear(J, r)
+            except RuntimeError as exc:  # singular Jacobian
+                msg = f"singular Newton system: {exc}"
+                break
+            if not np.all(np.isfinite(dx)):
+                msg = "non-finite Newton step"
+                break
+            alpha = 1.0
+            while True:
+                trial = xf - alpha * dx
+                rt = np.asarray(self._res(trial, xk, p)).ravel()
+                nt = float(np.max(np.abs(rt)))
+                if math.isfinite(nt) and nt <= (1.0 - 1e-4 * alpha) * nr:
+                    break
+                alpha *= 0.5
+                if alpha < 1e-6:
+                    break
+            if alpha < 1e-6:
+                msg = f"line search failed at residual {nr:.3g}"
+                break
+            xf = trial
+            it += 1
+            r, J = self._sys(xf, xk, p)
+            r = np.asarray(r).ravel()
+            nr = float(np.max(np.abs(r)))
+        x = np.array(x0, dtype=float)
+        x[self.free] = xf
+        x[self.fix] = xk
+        converged = msg == "converged" and bool(np.all(np.isfinite(x)))
+        if converged and (np.any(x < lbx - 1e-12) or np.any(x > ubx + 1e-12)):
+            converged, msg = False, "converged outside the variable bounds"
+        tangent = None
+        if converged:
+            # d(free)/du = -J^-1 dr/du at the solution: the predictor of the next step on the branch
+            try:
+                du = np.asarray(self._dinput(xf, xk, p)).ravel()
+                tf = -self._solve_linear(J, du)
+                tangent = np.zeros_like(x)
+                tangent[self.free] = tf
+                tangent[self.fix[self.input_col]] = 1.0
+                if not np.all(np.isfinite(tangent)):
+                    tangent = None
+            except RuntimeError:
+                tangent = None
+        return NewtonResult(x, converged, it, nr, tangent, msg)
+
+
+def _selection(n: int, idx: np.ndarray) -> ca.DM:
+    """The n x len(idx) 0/1 matrix that places a vector at the indices ``idx``."""
+    return ca.DM(ca.Sparsity.triplet(n, idx.size, idx.tolist(), list(range(idx.size))), 1.0)
+
+
+def square_system(prob, lbx: np.ndarray, ubx: np.ndarray, input_name: str) -> SquareSystem | None:
+    """The cached :class:`SquareSystem` of ``prob`` for the fixed set of these bounds (None if the
+    system is not square, e.g. while a friction mode is still undecided)."""
+    fixed = lbx == ubx
+    key = (fixed.tobytes(), input_name)
+    cache = prob.__dict__.setdefault("_square", {})
+    if key not in cache:
+        try:
+            cache[key] = SquareSystem(prob, fixed, prob.index(input_name).start)
+        except ValueError:
+            cache[key] = None
+    return cache[key]
