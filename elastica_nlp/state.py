@@ -101,6 +101,12 @@ def result_to_state(r: StepResult) -> dict:
         "x": _floats(r._x),
         "lam_x": _floats(r._lam_x),
         "lam_g": _floats(r._lam_g),
+        # the branch tangent of a Newton solve (the next step's predictor): a resumed path starts its
+        # next solve where the uninterrupted one would, so it reproduces it bit for bit
+        "tangent": None if r._tangent is None else _floats(r._tangent),
+        "tangent_fixed": None
+        if r._tangent_key is None
+        else np.flatnonzero(np.frombuffer(r._tangent_key, dtype=bool)).tolist(),
     }
 
 
@@ -226,4 +232,12 @@ def result_from_state(
     )  # fmt: skip
     if not r.success:
         raise ValueError(f"state does not verify as an equilibrium of its inputs: {r.message}")
+    if d.get("tangent") is not None:
+        r._tangent = _vector("tangent", d["tangent"], prob.nx, label)
+        fixed = np.zeros(prob.nx, dtype=bool)
+        idx = d.get("tangent_fixed")
+        if not isinstance(idx, list) or not all(isinstance(i, int) and 0 <= i < prob.nx for i in idx):
+            raise ValueError(f"state field 'tangent_fixed' must list variable indices, got {idx!r:.80}")
+        fixed[idx] = True
+        r._tangent_key = fixed.tobytes()
     return r

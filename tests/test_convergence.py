@@ -21,6 +21,7 @@ import pytest
 
 from elastica_nlp import Discretisation, SolverOptions, solve_equilibrium
 from elastica_nlp.shooting import VALUE_KEYS
+from elastica_nlp.state import CONVERGED
 
 NODES = (8, 16, 32, 64)
 #: Ipopt tolerance; the verification tolerance is loosened because the coarse grids are
@@ -78,7 +79,7 @@ def test_nlp_converges_at_rk4_order(state, paper_paths, shoot_like) -> None:
             discretisation=Discretisation(nodes=n, substeps=1),
             options=OPTIONS,
         )
-        assert rn.status == "Solve_Succeeded", f"N = {n}: {rn.status}"
+        assert rn.status in CONVERGED, f"N = {n}: {rn.status}"
         for key, errs in errors.items():
             errs.append(abs(rn.values[key] - exact.values[key]))
     order = Discretisation().order
