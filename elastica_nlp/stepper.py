@@ -435,7 +435,9 @@ class Stepper:
                 )
             kind, u_star, at = found
             new, stop = self._transition(cur, kind, u_star, at, target, results, events)
-            events.append(Event(kind if not stop else "max_force", u_star, at.label, new.label, new))
+            # the input of the equilibrium after the transition: a contact's onset is refined on the
+            # contact branch (R_C = 0), beyond the free branch's clearance root u_star
+            events.append(Event(kind if not stop else "max_force", new.value, at.label, new.label, new))
             results.append(new)
             cur = StepperState(new)
             if stop:

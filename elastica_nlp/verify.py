@@ -14,12 +14,13 @@ complementarity of slip and friction, and the clearance to both walls along the 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import minimize_scalar
 
 from .channels import Channel
 from .inputs import Friction, Wall
@@ -257,69 +258,40 @@ def verify(
     if bad:
         ver.problems.append(f"solution contains non-finite values ({', '.join(bad)})")
         return ver, empty
+    if not nodes:
+        raise ValueError("verify needs the NLP's shooting nodes (segment name -> (s, states))")
+    segs = list(nodes.values())
     try:
-        ch = reintegrate(channel, pattern, v)
+        chain = _node_chain(channel, pattern, v, segs)
     except _IntegrationFailed as exc:
         ver.problems.append(f"re-integration failed: {exc}")
         return ver, empty
     r = ver.residuals
     cb = channel.clamp_b
-    _boundary_B(r, ch.end_state, cb)
+    a = channel.clamp_a
+    X0 = segs[0][1][:, 0]
+    r["bc_A"] = float(np.max(np.abs(X0 - np.array([a.theta, a.x, a.y, v["M_A"]]))))
+    r["ode_defect"] = chain.defect
+    _boundary_B(r, segs[-1][1][:, -1], cb)
     if pattern.contact is not Contact.NONE:
-        _contact_C(r, channel, pattern, v, ch.at_C)
-    if pattern.contact is Contact.LINE:
-        # the integrated contact must end where the NLP's does (the capstan law, or the general
-        # equations, of the NLP against an independent integration)
-        r["line_end_u"] = abs(ch.contact["u_D"] - v["u_D"])
-        r["line_end_theta"] = abs(ch.contact["theta_D"] - v["theta_D"])
-        r["line_R_C"] = abs(ch.contact["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
-        ver.line_load = (ch.contact["s"], ch.contact["q"])
-    r["length"] = abs(v["s_B"] - (channel.s_b0 + v["dl_A"] - v["dl_B"]))
-    n_last = ch.n_last
-    if nodes:
-        # segment k of the NLP is the k-th integrated (free) piece of the re-integration
-        dense = [(sol, n) for (_a, _b, sol, n) in ch.sols if sol is not None]
-        err = 0.0
-        for k, (s_nodes, X) in enumerate(nodes.values()):
-            if k < len(dense):
-                Z = np.stack([dense[k][0](sv) for sv in s_nodes], axis=1)
-                err = max(err, float(np.max(np.abs(Z - X))))
-        if err <= tol:
-            r["ode_nodes"] = err
+        zC = segs[0][1][:, -1]
+        _contact_C(r, channel, pattern, v, zC)
+        X2 = segs[1][1][:, 0]
+        if pattern.contact is Contact.POINT:
+            r["cont_C"] = float(np.max(np.abs(X2 - zC)))
         else:
-            # Under large tension the one-pass re-integration from A amplifies round-off like
-            # exp(sqrt(|F|) s) (the reason for multiple shooting). Judge the ODE instead by the
-            # defect of every shooting interval, integrated independently from its own node, and
-            # the boundary and contact conditions on the node trajectory so verified; the forces
-            # beyond a contact are rebuilt from the node trajectory too (not from the one pass).
-            segs = list(nodes.values())
-            first = segs[0][1]
-            zC = first[:, -1]
-            n_first = -(v["F_A"] * _t(channel.clamp_a.theta) + v["Q_A"] * _nr(channel.clamp_a.theta))
-            forces = [n_first]
-            if pattern.contact is Contact.POINT:
-                eps = pattern.wall.eps
-                forces.append(n_first - (eps * v["R_C"] * _nr(zC[0]) - v["T_C"] * _t(zC[0])))
-            elif pattern.contact is Contact.LINE:
-                try:
-                    _, n_after, cont = _line_contact(
-                        channel, channel.wall(pattern.wall), pattern.wall.eps, v, zC, n_first, 3, [], [], []
-                    )
-                except _IntegrationFailed as exc:
-                    ver.problems.append(f"re-integration failed: {exc}")
-                    return ver, empty
-                forces.append(n_after)
-                r["line_end_u"] = abs(cont["u_D"] - v["u_D"])
-                r["line_end_theta"] = abs(cont["theta_D"] - v["theta_D"])
-                r["line_R_C"] = abs(cont["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
-                ch.contact.update(q_min=cont["q_min"])
-            r["ode_defect"] = max(
-                _interval_defect(s_nodes, X, forces[k]) for k, (s_nodes, X) in enumerate(segs)
-            )
-            n_last = forces[-1]
-            _boundary_B(r, segs[-1][1][:, -1], cb)
-            if pattern.contact is not Contact.NONE:
-                _contact_C(r, channel, pattern, v, zC)
+            # the integrated contact must end where the NLP's does (the capstan law, or the general
+            # equations, of the NLP against an independent integration), and the rod beyond D must
+            # start from the wall state there
+            c = chain.contact
+            r["line_end_u"] = abs(c["u_D"] - v["u_D"])
+            r["line_end_theta"] = abs(c["theta_D"] - v["theta_D"])
+            r["line_R_C"] = abs(c["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
+            r["start_D"] = float(np.max(np.abs(X2 - c["state_D"])))
+            ver.line_load = (c["s"], c["q"])
+    r["length"] = abs(v["s_B"] - (channel.s_b0 + v["dl_A"] - v["dl_B"]))
+    n_last = chain.forces[-1]
+    ch = chain
 
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
     P_B = -float(n_last @ _t(cb.theta))
@@ -409,81 +381,196 @@ def verify(
     return ver, sh
 
 
-def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float:
-    """Largest defect of the shooting intervals of one segment, all integrated at once.
+@dataclass
+class _NodeChain:
+    """The rod rebuilt from the NLP's nodes: per-segment forces, the largest interval defect, the
+    shape on a fine grid, and (line contact) the independently integrated contact segment."""
 
-    Every interval has the same length h, so in the normalised variable tau = (s - s_i)/h in [0, 1]
-    the intervals form one stacked ODE for DOP853.
-    """
-    h = float(s_nodes[1] - s_nodes[0])
+    shape: Shape
+    forces: list[np.ndarray]
+    defect: float
+    pieces: list  # (s0, s1, samples s, states (4, k), force) of each free segment
+    contact: dict = field(default_factory=dict)
+
+
+#: samples per shooting interval of the verification (the nodes included): shape and clearance grid
+_SAMPLES = 4
+_CVODES = {"abstol": _ATOL, "reltol": _RTOL, "linear_multistep_method": "adams",
+           "nonlinear_solver_iteration": "functional", "max_num_steps": 20000}  # fmt: skip
+
+
+@functools.lru_cache(maxsize=32)
+def _interval_integrator(m: int, samples: int) -> ca.Function:
+    """All m shooting intervals of a segment as one stacked ODE in the interval variable tau in [0, 1]
+    (each interval integrated from its own node), eq. (6)-(9) written here anew, integrated by
+    CVODES (Adams, error-controlled to 1e-12): independent of the NLP's fixed-step RK4 and compiled."""
+    Z = ca.SX.sym("Z", 4, m)
+    n = ca.SX.sym("n", 2)
+    h = ca.SX.sym("h")
+    th, M = Z[0, :], Z[3, :]
+    rhs = ca.vertcat(M, ca.cos(th), ca.sin(th), n[0] * ca.sin(th) - n[1] * ca.cos(th)) * h
+    tau = np.linspace(0.0, 1.0, samples + 1)[1:]
+    dae = {"x": ca.vec(Z), "p": ca.vertcat(n, h), "ode": ca.vec(rhs)}
+    return ca.integrator(f"verify_intervals_{m}", "cvodes", dae, 0.0, tau, _CVODES)
+
+
+def _segment(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(defect, samples s, states) of one free segment integrated interval by interval."""
     m = X.shape[1] - 1
+    h = float(s_nodes[1] - s_nodes[0])
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(n)) and math.isfinite(h)):
+        raise _IntegrationFailed("non-finite nodes, force or length")
+    F = _interval_integrator(m, _SAMPLES)
+    try:
+        out = F(x0=X[:, :-1].reshape(-1, order="F"), p=np.r_[n, h])["xf"]
+    except RuntimeError as exc:
+        raise _IntegrationFailed(f"CVODES: {str(exc).splitlines()[-1][:120]}") from None
+    Y = np.asarray(out).reshape(4, m, _SAMPLES, order="F")  # (state, interval, sample)
+    if not np.all(np.isfinite(Y)):
+        raise _IntegrationFailed("non-finite state in the re-integration")
+    defect = float(np.max(np.abs(Y[:, :, -1] - X[:, 1:])))
+    tau = np.linspace(0.0, 1.0, _SAMPLES + 1)
+    s = np.concatenate([[s_nodes[0]], (s_nodes[:-1, None] + h * tau[None, 1:]).ravel()])
+    states = np.concatenate([X[:, :1], Y.reshape(4, -1)], axis=1)
+    return defect, s, states
 
-    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
-        th, m_ = y[:m], y[3 * m :]
-        return h * np.concatenate([m_, np.cos(th), np.sin(th), n[0] * np.sin(th) - n[1] * np.cos(th)])
 
-    y0 = X[:, :-1].reshape(-1)
-    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=_RTOL, atol=_ATOL)
-    if sol.status < 0:
-        return math.inf
-    return float(np.max(np.abs(sol.y[:, -1].reshape(4, m) - X[:, 1:])))
+def _node_chain(channel: Channel, pattern: Pattern, v: dict[str, float], segs: list) -> _NodeChain:
+    """Every free segment integrated interval by interval from the NLP's nodes with the force
+    rebuilt here in numpy from the scalar unknowns (point contact: the jump -f_C at the node's
+    theta_C; line contact: the contact segment integrated along the wall). Multiple shooting's
+    own check: it stays well conditioned under any tension (the one-pass integration from A grows
+    like exp(sqrt(|F|) s))."""
+    a = channel.clamp_a
+    n1 = -(v["F_A"] * _t(a.theta) + v["Q_A"] * _nr(a.theta))
+    forces = [n1]
+    contact: dict = {}
+    if pattern.contact is not Contact.NONE:
+        zC = segs[0][1][:, -1]
+        eps = pattern.wall.eps
+        if pattern.contact is Contact.POINT:
+            forces.append(n1 - (eps * v["R_C"] * _nr(zC[0]) - v["T_C"] * _t(zC[0])))
+        else:
+            contact = _line_contact_fast(channel, channel.wall(pattern.wall), eps, v, zC, n1)
+            forces.append(contact["n"])
+    defect = 0.0
+    svals, states, pieces = [], [], []
+    for k, (s_nodes, X) in enumerate(segs):
+        if k == 1 and contact and contact["length"] > 0:
+            svals.append(contact["s"])
+            states.append(contact["states"])
+        d, s, st = _segment(s_nodes, X, forces[k])
+        defect = max(defect, d)
+        svals.append(s)
+        states.append(st)
+        pieces.append((float(s_nodes[0]), float(s_nodes[-1]), s, st, forces[k]))
+    shape = Shape(np.concatenate(svals), *np.concatenate(states, axis=1))
+    return _NodeChain(shape, forces, defect, pieces, contact)
 
 
-def _clearances(ch: _Chain, channel: Channel) -> tuple[float, float]:
-    """Minimum clearance to the outer and inner wall, refined on the dense solution."""
-    if channel.scalar_clearance:
-        return _clearances_scalar(ch, channel)
+@functools.lru_cache(maxsize=32)
+def _contact_integrator(wall, samples: int) -> ca.Function:
+    """The line-contact equations z = (u, theta, P) along s = L tau (DESIGN.md "General walls"),
+    written here from the wall's geometry, integrated by CVODES."""
+    z = ca.SX.sym("z", 3)
+    p = ca.SX.sym("p", wall.n_params)
+    mu, sw, L = ca.SX.sym("mu"), ca.SX.sym("sw"), ca.SX.sym("L")
+    W = wall.sx(z[0], p)
+    direction = -1.0 if wall.tangent_parametrised else 1.0  # the circle's parameter decreases
+    load = W["ddkappa"] + z[2] * W["kappa"]
+    rhs = L * ca.vertcat(direction / W["speed"], W["kappa"], mu * sw * load + W["kappa"] * W["dkappa"])
+    tau = np.linspace(0.0, 1.0, samples + 1)[1:]
+    dae = {"x": z, "p": ca.vertcat(mu, sw, L, p), "ode": rhs}
+    return ca.integrator("verify_contact", "cvodes", dae, 0.0, tau, _CVODES)
+
+
+def _line_contact_fast(channel, wall, sw, v, zC, n) -> dict:
+    """The contact segment C-D integrated along the wall from the node state at C: the force beyond
+    D, the integrated end (u_D, theta_D), the rod state at D and the normal load along C-D."""
+    p = channel.p
+    mu, u_C, thC = v["mu"], v["u_C"], float(zC[0])
+    gC = wall.geometry(np.array([u_C]), p)
+    P_L = -float(n @ _t(thC))
+    Q_L = -float(n @ _nr(thC))
+    R_C = sw * (-float(gC.dkappa[0]) - Q_L)  # the shear jumps to -kappa_w'(C)
+    P_CR = P_L - mu * R_C
+    length = v["s_D"] - v["s_C"]
+    z0 = np.array([u_C, thC, P_CR])
+    # a contact of negative length is the analytic continuation the event search needs just past
+    # line -> point (inadmissible, reported by the contact_length margin): integrated backwards
+    if length != 0:
+        try:
+            out = _contact_integrator(wall, 40)(x0=z0, p=np.r_[mu, sw, length, np.asarray(p, float)])["xf"]
+        except RuntimeError as exc:
+            raise _IntegrationFailed(f"line contact: {str(exc).splitlines()[-1][:120]}") from None
+        zz = np.concatenate([z0[:, None], np.asarray(out)], axis=1)
+    else:
+        zz = z0[:, None]
+    if not np.all(np.isfinite(zz)):
+        raise _IntegrationFailed("line contact: non-finite state")
+    g = wall.geometry(zz[0], p)
+    q = -sw * (g.ddkappa + zz[2] * g.kappa)
+    grid = v["s_C"] + length * np.linspace(0.0, 1.0, zz.shape[1])
+    u_D, thD, P_DL = (float(c) for c in zz[:, -1])
+    gD = wall.geometry(np.array([u_D]), p)
+    P_DR = P_DL - mu * v["R_D"]
+    Q_DR = -float(gD.dkappa[0]) + sw * v["R_D"]
+    return {
+        "n": -P_DR * _t(thD) - Q_DR * _nr(thD),
+        "u_D": u_D,
+        "theta_D": thD,
+        "R_C": R_C,
+        "state_D": np.array([thD, float(gD.x[0]), float(gD.y[0]), float(gD.kappa[0])]),
+        "q_min": float(np.min(q)),
+        "s": grid,
+        "q": q,
+        "states": np.stack([zz[1], g.x, g.y, g.kappa]),
+        "length": length,
+    }
+
+
+def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:
+    """Smallest clearance to the outer and inner wall along the whole rod.
+
+    All samples at once; around the smallest sample of each free segment the rod is expanded to
+    third order from the ODE (r' = t, r'' = M n_left, r''' = dM/ds n_left - M^2 t, with dM/ds = n . nu
+    for the segment's force) and the clearance minimised on that curve: the grid error
+    (sample spacing ~ 0.02) is removed, to ~1e-9.
+    """
     sh = ch.shape
-    sides = (Wall.OUTER, Wall.INNER)
-    out = [float(np.min(channel.clearance(sh.x, sh.y, w))) for w in sides]
-    for s0, s1, sol, _n in ch.sols:
-        if sol is None:
-            continue
-        for k, w in enumerate(sides):
-            # vectorised: the minimum on 41 samples, then on 41 samples around it, and the vertex of
-            # the parabola through the three smallest (error ~ (h/40)^3 of a smooth clearance)
-            lo, hi = s0, s1
-            for _ in range(2):
-                grid = np.linspace(lo, hi, 41)
-                z = sol(grid)
-                vals = channel.clearance(z[1], z[2], w)
-                j = int(np.argmin(vals))
-                out[k] = min(out[k], float(vals[j]))
-                lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
-            if 0 < j < len(grid) - 1:
-                d0, d1, d2 = vals[j - 1 : j + 2]
-                den = d0 - 2 * d1 + d2
-                if den > 0:
-                    sv = grid[j] + 0.5 * (grid[j] - grid[j - 1]) * (d0 - d2) / den
-                    zv = sol(np.array([sv]))
-                    out[k] = min(out[k], float(channel.clearance(zv[1], zv[2], w)[0]))
-    return out[0], out[1]
+    out = []
+    for w in (Wall.OUTER, Wall.INNER):
+        best = float(np.min(channel.clearance(sh.x, sh.y, w)))
+        for _s0, _s1, s, st, n in ch.pieces:
+            gap = channel.clearance(st[1], st[2], w)
+            j = int(np.argmin(gap))
+            hs = float(s[1] - s[0]) if s.size > 1 else 0.0
+            if hs <= 0:
+                continue
+            th, x, y, M = st[:, j]
+            t = np.array([math.cos(th), math.sin(th)])
+            nl = np.array([-math.sin(th), math.cos(th)])
+            dM = n[0] * math.sin(th) - n[1] * math.cos(th)
+            c3 = dM * nl - M * M * t
 
+            def curve(d, x=x, y=y, t=t, nl=nl, M=M, c3=c3):
+                d = np.asarray(d, float)
+                return (np.array([x, y])[:, None] + np.outer(t, d) + np.outer(M * nl, d**2 / 2)
+                        + np.outer(c3, d**3 / 6))  # fmt: skip
 
-def _clearances_scalar(ch: _Chain, channel: Channel) -> tuple[float, float]:
-    """The same with scalar refinement (bounded minimisation), for channels whose clearance is a
-    closed form (the circle: the distance from its centre)."""
-    sh = ch.shape
-    sides = (Wall.OUTER, Wall.INNER)
-    out = [float(np.min(channel.clearance(sh.x, sh.y, w))) for w in sides]
-    for s0, s1, sol, _n in ch.sols:
-        if sol is None:
-            continue
-        for k, w in enumerate(sides):
-
-            def f(sv: float, w=w, sol=sol) -> float:
-                z = sol(sv)
-                return float(channel.clearance(z[1], z[2], w))
-
-            grid = np.linspace(s0, s1, 41)
-            vals = [f(g) for g in grid]
-            j = int(np.argmin(vals))
-            lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
-            if hi > lo:
-                r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
-                out[k] = min(out[k], float(r.fun), vals[j])
-            else:
-                out[k] = min(out[k], vals[j])
+            lo = -hs if j > 0 else 0.0
+            hi = hs if j < s.size - 1 else 0.0
+            d = np.linspace(lo, hi, 65)
+            r = curve(d)
+            g = channel.clearance(r[0], r[1], w)
+            k = int(np.argmin(g))
+            best = min(best, float(g[k]))
+            if 0 < k < d.size - 1:
+                den = g[k - 1] - 2 * g[k] + g[k + 1]
+                if den > 0:  # the vertex of the parabola through the three smallest
+                    rv = curve([d[k] + 0.5 * (d[1] - d[0]) * (g[k - 1] - g[k + 1]) / den])
+                    best = min(best, float(channel.clearance(rv[0], rv[1], w)[0]))
+        out.append(best)
     return out[0], out[1]
 
 

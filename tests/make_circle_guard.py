@@ -1,12 +1,18 @@
 """Write tests/data/circle_guard.json: the circular channel's NLP graphs and small runs, bit for bit.
 
 The channel refactor (issue 8) re-expresses the paper's circle through a general channel API; the
-circle must stay bit-identical. This script records, with the code *before* that refactor
-(commit c6211e7), (a) the constraint vector, its Jacobian and the output vector of every pattern's
-NLP evaluated at fixed pseudo-random points, and (b) the numeric rows and events of three short
-paths. ``tests/test_circle_guard.py`` compares the current code with it by exact float equality.
-It is a refactoring guard, not a physics reference: the physics is checked against the shooting
-baseline, closed forms and the paper elsewhere.
+circle had to stay bit-identical. This script records (a) the constraint vector, its Jacobian and
+the output vector of every pattern's NLP evaluated at fixed pseudo-random points, and (b) the
+numeric rows and events of three short paths (Ipopt-only path). ``tests/test_circle_guard.py``
+compares the current code with it. It is a refactoring guard, not a physics reference: the physics
+is checked against the shooting baseline, closed forms and the paper elsewhere.
+
+History: (a) and (b) were first recorded with the code before the refactor (c6211e7); the refactor
+kept (a) bit for bit and (b) bit for bit up to the first line -> point transition. (b) was recorded
+again after two named changes of issue 9 (the per-interval CVODES verification moves clearance roots
+by ~1e-10, and an event now reports the input of the equilibrium after it: a contact's onset refined
+on the contact branch rather than the free branch's clearance root, 1e-9 to 1e-8 apart); (a) is
+still the pre-refactor recording.
 
     python tests/make_circle_guard.py   # only to re-record after a *named* fix changes the circle
 """
@@ -126,18 +132,27 @@ def path_records() -> dict:
     return out
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Record the paths (``--graphs`` also re-records the graphs, which otherwise stay as recorded)."""
+    import sys
+
     from elastica_nlp.nlp import OUTPUTS
 
-    graphs = {}
-    for c, w in PATTERNS:
-        for n, m in GRIDS:
-            rec = graph_values(c, w, n, m)
-            graphs[f"{c}-{w}-{n}x{m}"] = compact(rec, list(OUTPUTS)) if n > 8 else rec
+    args = sys.argv[1:] if argv is None else argv
+    if "--graphs" in args or not GUARD.exists():
+        graphs = {}
+        for c, w in PATTERNS:
+            for n, m in GRIDS:
+                rec = graph_values(c, w, n, m)
+                graphs[f"{c}-{w}-{n}x{m}"] = compact(rec, list(OUTPUTS)) if n > 8 else rec
+        names = list(OUTPUTS)
+    else:
+        old = json.loads(GUARD.read_text())
+        graphs, names = old["graphs"], old["output_names"]
     data = {
-        "recorded_at": "c6211e7 (before the channel refactor)",
+        "recorded_at": "graphs: c6211e7 (before the channel refactor); paths: after issue 9's verification",
         "p_values": P_VALUES,
-        "output_names": list(OUTPUTS),
+        "output_names": names,
         "graphs": graphs,
         "paths": path_records(),
     }

@@ -1,10 +1,11 @@
 """The paper's circle is bit-identical through the channel refactor (issue 8).
 
 Compares the current code with ``tests/data/circle_guard.json``, recorded by
-``tests/make_circle_guard.py`` before the refactor (commit c6211e7): every pattern's constraint
-vector, Jacobian and outputs at fixed points (so the NLP graphs compute the same floats), and the
-rows and events of three short paths. A difference here is either a defect of the refactor or a
-named change:
+``tests/make_circle_guard.py``: every pattern's constraint vector, Jacobian and outputs at fixed
+points, as recorded before the refactor (commit c6211e7: the NLP graphs compute the same floats),
+and the rows and events of three short paths on the Ipopt-only path (re-recorded after the named
+changes of issue 9 listed in make_circle_guard.py). A difference here is either a defect or a named
+change; the one that applies to the paths since the channel refactor:
 
 * **The verification of a line contact integrates the equations along the wall** (issue 8 item 3:
   an error in the NLP's capstan closed form must not pass the checks) instead of re-typing that

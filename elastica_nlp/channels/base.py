@@ -68,8 +68,6 @@ class Channel(ABC):
     kind: ClassVar[str]
     #: names of the entries of :meth:`parameters`, the channel's part of the NLP parameter vector
     parameter_names: ClassVar[tuple[str, ...]]
-    #: True when :meth:`clearance` is a cheap closed form (refined point by point in the verification)
-    scalar_clearance: ClassVar[bool] = False
 
     # -- identity ---------------------------------------------------------------------------------
     @abstractmethod

@@ -65,7 +65,6 @@ class CircularChannel(Channel):
 
     kind = "circular"
     parameter_names = ("psi", "eta")
-    scalar_clearance = True
 
     def __post_init__(self) -> None:
         psi = _check_range("psi", self.psi, 0.0, math.pi, "rad", why=PSI_RANGE_REASON)

@@ -361,8 +361,11 @@ class ArcWall(WallCurve):
 
     tangent_parametrised = True
 
-    def __init__(self, centre: Callable, rho: Callable, side: Wall, u_range: Callable) -> None:
+    def __init__(
+        self, centre: Callable, rho: Callable, side: Wall, u_range: Callable, n_params: int = 2
+    ) -> None:
         self.side = Wall(side)
+        self.n_params = n_params
         self._centre = centre
         self._rho = rho
         self._u_range = u_range
