@@ -70,12 +70,46 @@ class _Chain:
     sols: list  # (s0, s1, dense solution or None for an arc)
 
 
+def _segment_forces(
+    channel: CircularChannel, pattern: Pattern, v: dict[str, float], theta_C: float
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Internal force n = (Fx, Fy) on the first free segment and on the one after the contact.
+
+    Built in numpy from the scalar unknowns and the rod angle ``theta_C`` at C (docs/model.md:
+    point contact eq. 2-3; line contact eq. 25-38 with the capstan law generalised).
+    """
+    psi = channel.psi
+    n1 = -(v["F_A"] * _t(psi / 2) + v["Q_A"] * _nr(psi / 2))
+    if pattern.contact is Contact.NONE:
+        return n1, None
+    eps = pattern.wall.eps  # type: ignore[union-attr]
+    if pattern.contact is Contact.POINT:
+        fC = eps * v["R_C"] * _nr(theta_C) - v["T_C"] * _t(theta_C)
+        return n1, n1 - fC
+    thD, mu = v["theta_D"], v["mu"]
+    P_L = -float(n1 @ _t(theta_C))
+    Q_L = -float(n1 @ _nr(theta_C))
+    R_C = -eps * Q_L
+    P_CR = P_L - mu * R_C
+    P_DL = P_CR * math.exp(-eps * mu * (theta_C - thD))
+    P_DR = P_DL - mu * v["R_D"]
+    return n1, -P_DR * _t(thD) - eps * v["R_D"] * _nr(thD)
+
+
+def _arc_piece(channel: CircularChannel, rho: float, s0: float, s1: float, theta_C: float, points: int):
+    """The line-contact arc C-D on the wall of radius ``rho`` (eq. 39-43), sampled analytically."""
+    grid = np.linspace(s0, s1, points)
+    th = theta_C - (grid - s0) / rho
+    ox, oy = channel.centre
+    return grid, np.stack([th, ox - rho * np.sin(th), oy + rho * np.cos(th), np.full_like(th, -1 / rho)])
+
+
 def reintegrate(
     channel: CircularChannel, pattern: Pattern, v: dict[str, float], *, points: int = 121
 ) -> _Chain:
     """Integrate eq. (6)-(9) from A using the scalar unknowns in ``v`` only."""
     psi = channel.psi
-    n = -(v["F_A"] * _t(psi / 2) + v["Q_A"] * _nr(psi / 2))
+    n, _ = _segment_forces(channel, pattern, v, math.nan)
     z0 = np.array([psi / 2, 0.0, 0.0, v["M_A"]])
     pieces: list[np.ndarray] = []
     svals: list[np.ndarray] = []
@@ -101,35 +135,20 @@ def reintegrate(
     if pattern.contact is Contact.NONE:
         z = run(z0, 0.0, v["s_B"], n)
     else:
-        wall = pattern.wall
-        rho = channel.radius(wall)
-        eps = wall.eps
+        rho = channel.radius(pattern.wall)  # type: ignore[arg-type]
         zC = run(z0, 0.0, v["s_C"], n)
         at_C = zC
         thC = zC[0]
+        _, n = _segment_forces(channel, pattern, v, thC)
         if pattern.contact is Contact.POINT:
-            fC = eps * v["R_C"] * _nr(thC) - v["T_C"] * _t(thC)
-            n = n - fC
             z = run(zC, v["s_C"], v["s_B"], n)
         else:
-            thD, mu = v["theta_D"], v["mu"]
-            P_L = -float(n @ _t(thC))
-            Q_L = -float(n @ _nr(thC))
-            R_C = -eps * Q_L
-            P_CR = P_L - mu * R_C
-            P_DL = P_CR * math.exp(-eps * mu * (thC - thD))
-            P_DR = P_DL - mu * v["R_D"]
-            n = -P_DR * _t(thD) - eps * v["R_D"] * _nr(thD)
+            thD = v["theta_D"]
             s_D = v["s_C"] + rho * (thC - thD)
-            # the arc C-D lies on the wall (eq. 39-43): sample it analytically
             if s_D > v["s_C"]:
-                grid = np.linspace(v["s_C"], s_D, points)
-                th = thC - (grid - v["s_C"]) / rho
-                ox, oy = channel.centre
+                grid, arc = _arc_piece(channel, rho, v["s_C"], s_D, thC, points)
                 svals.append(grid)
-                pieces.append(
-                    np.stack([th, ox - rho * np.sin(th), oy + rho * np.cos(th), np.full_like(th, -1 / rho)])
-                )
+                pieces.append(arc)
                 sols.append((v["s_C"], s_D, None, None))
             ox, oy = channel.centre
             zD = np.array([thD, ox - rho * math.sin(thD), oy + rho * math.cos(thD), -1.0 / rho])
@@ -141,6 +160,74 @@ def reintegrate(
         s = np.array([0.0])
         st = z0[:, None]
     return _Chain(Shape(s, *st), np.asarray(z), n, at_C, sols)
+
+
+def _node_chain(
+    channel: CircularChannel,
+    pattern: Pattern,
+    v: dict[str, float],
+    segs: list[tuple[np.ndarray, np.ndarray]],
+    *,
+    per_interval: int = 9,
+) -> tuple[_Chain, float]:
+    """The rod rebuilt from the NLP's shooting nodes: every interval integrated from its own node.
+
+    Under large tension the one-pass integration from A amplifies round-off like
+    exp(sqrt(|F|) s); integrating each shooting interval from its node keeps the amplification
+    to one interval. The forces are rebuilt in numpy with theta_C from the node trajectory
+    (the one-pass value can be far off there). Returns the chain (shape, end state, last
+    force, dense pieces for the clearances) and the largest interval defect.
+    """
+    thC = float(segs[0][1][0, -1]) if pattern.contact is not Contact.NONE else math.nan
+    forces = _segment_forces(channel, pattern, v, thC)
+    svals: list[np.ndarray] = []
+    pieces: list[np.ndarray] = []
+    sols = []
+    defect = 0.0
+    for k, (s_nodes, X) in enumerate(segs):
+        if k == 1 and pattern.contact is Contact.LINE:
+            rho = channel.radius(pattern.wall)  # type: ignore[arg-type]
+            s_C, s_D = float(segs[0][0][-1]), float(s_nodes[0])
+            if s_D > s_C:
+                grid, arc = _arc_piece(channel, rho, s_C, s_D, thC, 41)
+                svals.append(grid)
+                pieces.append(arc)
+                sols.append((s_C, s_D, None, None))
+        n = forces[k]
+        d, sol = _intervals(s_nodes, X, n)  # type: ignore[arg-type]
+        defect = max(defect, d)
+        if sol is None:
+            return _Chain(Shape(*(np.array([np.nan]) for _ in range(5))), X[:, -1], n, None, []), math.inf
+        tau = np.linspace(0.0, 1.0, per_interval + 1)[:-1]
+        m = X.shape[1] - 1
+        Y = sol(tau).reshape(4, m, tau.size)  # (state, interval, tau)
+        h = float(s_nodes[1] - s_nodes[0])
+        svals.append(np.append((s_nodes[:-1, None] + h * tau[None, :]).ravel(), s_nodes[-1]))
+        pieces.append(np.concatenate([Y.reshape(4, -1), X[:, -1:]], axis=1))
+        sols.append((float(s_nodes[0]), float(s_nodes[-1]), _IntervalSolution(s_nodes, sol), n))
+    ch = _Chain(
+        Shape(np.concatenate(svals), *np.concatenate(pieces, axis=1)),
+        segs[-1][1][:, -1],
+        forces[len(segs) - 1],  # type: ignore[arg-type]
+        segs[0][1][:, -1] if pattern.contact is not Contact.NONE else None,
+        sols,
+    )
+    return ch, defect
+
+
+class _IntervalSolution:
+    """Dense solution s -> state of one segment integrated interval by interval from its nodes."""
+
+    def __init__(self, s_nodes: np.ndarray, sol) -> None:
+        self.s0 = float(s_nodes[0])
+        self.h = float(s_nodes[1] - s_nodes[0])
+        self.m = s_nodes.size - 1
+        self.sol = sol
+
+    def __call__(self, s: float) -> np.ndarray:
+        i = min(max(int((s - self.s0) // self.h), 0), self.m - 1)
+        tau = (s - self.s0 - i * self.h) / self.h
+        return self.sol(tau).reshape(4, self.m)[:, i]
 
 
 @dataclass
@@ -217,16 +304,39 @@ def verify(
         ver.problems.append(f"solution contains non-finite values ({', '.join(bad)})")
         return ver, empty
     try:
-        ch = reintegrate(channel, pattern, v)
+        ch: _Chain | None = reintegrate(channel, pattern, v)
     except _IntegrationFailed as exc:
-        ver.problems.append(f"re-integration failed: {exc}")
-        return ver, empty
+        if not nodes:
+            ver.problems.append(f"re-integration failed: {exc}")
+            return ver, empty
+        ch = None
     r = ver.residuals
+    ox, oy = channel.centre
+    s_B0 = 0.5 * psi * (1 + eta)
+    r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
+    err = math.inf
+    if ch is not None and nodes:
+        # segment k of the NLP is the k-th integrated (free) piece of the re-integration
+        dense = [sol for (_a, _b, sol, _n) in ch.sols if sol is not None]
+        err = 0.0
+        for k, (s_nodes, X) in enumerate(nodes.values()):
+            if k < len(dense):
+                Z = np.stack([dense[k](sv) for sv in s_nodes], axis=1)
+                err = max(err, float(np.max(np.abs(Z - X))))
+        if err <= tol:
+            r["ode_nodes"] = err
+    if ch is None or (nodes and err > tol):
+        # Under large tension the one-pass re-integration from A amplifies round-off like
+        # exp(sqrt(|F|) s) (the reason for multiple shooting). Judge the ODE instead by the
+        # defect of every shooting interval, integrated independently from its own node, and
+        # take the boundary and contact conditions, the clamp forces (theta_C enters the force
+        # chain of a contact), the shape and the clearances from the node trajectory so
+        # verified: the one-pass shape is then not the rod.
+        ch, r["ode_defect"] = _node_chain(channel, pattern, v, list(nodes.values()))  # type: ignore[union-attr]
     zB = ch.end_state
     r["bc_B_theta"] = abs(zB[0] + psi / 2)
     r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
     r["bc_B_y"] = abs(zB[2])
-    ox, oy = channel.centre
     if pattern.contact is not Contact.NONE:
         rho = channel.radius(pattern.wall)
         zC = ch.at_C
@@ -236,42 +346,6 @@ def verify(
         r["theta_C"] = abs(zC[0] - v["theta_C"])
         if pattern.contact is Contact.LINE:
             r["curvature_C"] = abs(zC[3] + 1 / rho)
-    s_B0 = 0.5 * psi * (1 + eta)
-    r["length"] = abs(v["s_B"] - (s_B0 + v["dl_A"] - v["dl_B"]))
-    if nodes:
-        # segment k of the NLP is the k-th integrated (free) piece of the re-integration
-        dense = [(sol, n) for (_a, _b, sol, n) in ch.sols if sol is not None]
-        err = 0.0
-        for k, (s_nodes, X) in enumerate(nodes.values()):
-            if k < len(dense):
-                Z = np.stack([dense[k][0](sv) for sv in s_nodes], axis=1)
-                err = max(err, float(np.max(np.abs(Z - X))))
-        if err <= tol:
-            r["ode_nodes"] = err
-        else:
-            # Under large tension the one-pass re-integration from A amplifies round-off like
-            # exp(sqrt(|F|) s) (the reason for multiple shooting). Judge the ODE instead by the
-            # defect of every shooting interval, integrated independently from its own node, and
-            # the boundary and contact conditions on the node trajectory so verified.
-            segs = list(nodes.values())
-            r["ode_defect"] = max(
-                _interval_defect(s_nodes, X, dense[k][1])
-                for k, (s_nodes, X) in enumerate(segs)
-                if k < len(dense)
-            )
-            zB = segs[-1][1][:, -1]
-            r["bc_B_theta"] = abs(zB[0] + psi / 2)
-            r["bc_B_x"] = abs(zB[1] - (1 + eta) * math.sin(psi / 2))
-            r["bc_B_y"] = abs(zB[2])
-            if pattern.contact is not Contact.NONE:
-                rho = channel.radius(pattern.wall)
-                zC = segs[0][1][:, -1]
-                r["contact_C"] = math.hypot(
-                    zC[1] - (ox - rho * math.sin(zC[0])), zC[2] - (oy + rho * math.cos(zC[0]))
-                )
-                r["theta_C"] = abs(zC[0] - v["theta_C"])
-                if pattern.contact is Contact.LINE:
-                    r["curvature_C"] = abs(zC[3] + 1 / rho)
 
     # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
     P_B = -float(ch.n_last @ _t(-psi / 2))
@@ -354,11 +428,12 @@ def verify(
     return ver, sh
 
 
-def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float:
-    """Largest defect of the shooting intervals of one segment, all integrated at once.
+def _intervals(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray):
+    """Integrate every shooting interval of one segment from its own node, all at once.
 
-    Every interval has the same length h, so in the normalised variable tau = (s - s_i)/h in [0, 1]
-    the intervals form one stacked ODE for DOP853.
+    Every interval has the same length h, so in the normalised variable tau = (s - s_i)/h in
+    [0, 1] the intervals form one stacked ODE for DOP853. Returns the largest defect at the
+    next nodes and the dense solution tau -> stacked state (4 m,), or (inf, None) on failure.
     """
     h = float(s_nodes[1] - s_nodes[0])
     m = X.shape[1] - 1
@@ -368,14 +443,20 @@ def _interval_defect(s_nodes: np.ndarray, X: np.ndarray, n: np.ndarray) -> float
         return h * np.concatenate([m_, np.cos(th), np.sin(th), n[0] * np.sin(th) - n[1] * np.cos(th)])
 
     y0 = X[:, :-1].reshape(-1)
-    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=_RTOL, atol=_ATOL)
-    if sol.status < 0:
-        return math.inf
-    return float(np.max(np.abs(sol.y[:, -1].reshape(4, m) - X[:, 1:])))
+    if not (np.all(np.isfinite(y0)) and np.all(np.isfinite(n)) and math.isfinite(h)):
+        return math.inf, None
+    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=_RTOL, atol=_ATOL, dense_output=True)
+    if sol.status < 0 or sol.sol is None:
+        return math.inf, None
+    return float(np.max(np.abs(sol.y[:, -1].reshape(4, m) - X[:, 1:]))), sol.sol
 
 
 def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
-    """Minimum clearance to the outer and inner wall, refined on the dense solution."""
+    """Minimum clearance to the outer and inner wall, refined on the dense solution.
+
+    The closest sample of each integrated piece is refined by a bounded scalar minimisation
+    between its neighbours (the line-contact arc lies on the wall and is exact as sampled).
+    """
     ox, oy = channel.centre
     sh = ch.shape
     dist = np.hypot(sh.x - ox, sh.y - oy)
@@ -383,6 +464,10 @@ def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
     for s0, s1, sol, _n in ch.sols:
         if sol is None:
             continue
+        idx = np.flatnonzero((sh.s >= s0) & (sh.s <= s1))
+        if idx.size == 0:
+            continue
+        grid = sh.s[idx]
         for k, sign in ((0, -1.0), (1, 1.0)):
             # clearance(s) = 1 - |r - O| (outer) or |r - O| - eta (inner)
             def f(sv: float, sign: float = sign, sol=sol) -> float:
@@ -390,13 +475,12 @@ def _clearances(ch: _Chain, channel: CircularChannel) -> tuple[float, float]:
                 d = math.hypot(z[1] - ox, z[2] - oy)
                 return (1.0 - d) if sign < 0 else (d - channel.eta)
 
-            grid = np.linspace(s0, s1, 41)
-            vals = [f(g) for g in grid]
+            vals = (1.0 - dist[idx]) if sign < 0 else (dist[idx] - channel.eta)
             j = int(np.argmin(vals))
-            lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
+            lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
             if hi > lo:
                 r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
-                out[k] = min(out[k], float(r.fun), vals[j])
+                out[k] = min(out[k], float(r.fun), float(vals[j]))
             else:
-                out[k] = min(out[k], vals[j])
+                out[k] = min(out[k], float(vals[j]))
     return out[0], out[1]
