@@ -173,6 +173,44 @@ class Stepper:
         """Rebuild a state saved with :meth:`StepperState.to_dict`."""
         return StepperState(StepResult.from_state_dict(data, self.channel, self.friction, self.opts))
 
+    def adopt(self, state: StepperState) -> StepperState:
+        """The equilibrium of ``state`` as a state of this stepper (its control and input).
+
+        A state reached under force control continues under displacement control (input
+        Delta_l_A) or the other way round: the same pattern, friction modes and references are
+        re-solved at the state's own Delta_l_A or F_A, warm-started from it, and verified.
+        The finer of the two discretisations is kept.
+        """
+        r = state.result
+        if r.control is self.control:
+            return state
+        if r.discretisation.nodes > self.disc.nodes:
+            self.disc = r.discretisation
+            self.max_nodes = max(self.max_nodes, self.disc.nodes)
+        u = r.values["F_A"] if self.control is Control.FORCE else r.values["dl_A"]
+        new = self.on_branch(state, u)
+        return StepperState(new)
+
+    def on_branch(self, state: StepperState, u: float) -> StepResult:
+        """The verified equilibrium at input ``u`` on the branch of ``state`` (same pattern and
+        friction modes, no transition handling); :class:`StepperError` if there is none nearby."""
+        u = check_finite("input", u)
+        self._solves = 0
+        try:
+            r = self._branch(state, u)
+        except _BudgetExhausted:
+            r = None
+        if r is None or not (r.success and r.status in _CONVERGED):
+            raise StepperError(
+                f"no verified '{state.result.label}' equilibrium at input {u:.10g} "
+                f"({'budget exhausted' if r is None else r.message})",
+                state,
+                [],
+                [],
+                kind="no_convergence",
+            )
+        return r
+
     # -- one solve -----------------------------------------------------------------------
     def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:
         def run(disc, guess):
@@ -441,6 +479,7 @@ class Stepper:
             if any(val < -thresh for val in em.values()):
                 u_end, e_end = um, em
         cands = crossings(u_end, e_end)
+        cands += self._shear_reversal(cur, trial, u0, u1, at, crossings)
         # the earliest crossing must leave every other event function admissible where it is;
         # one that is negative there crossed earlier still
         for _ in range(6):
@@ -479,6 +518,31 @@ class Stepper:
             return None
         us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
         return name, us, r
+
+    def _shear_reversal(self, cur, trial, u0, u1, at, crossings) -> list:
+        """Clamp slips hidden by a sign change of Q_B within the step.
+
+        The clamp holds while |P_B| <= mu_B |Q_B|. Where Q_B changes sign with the axial load
+        P_B not zero (under large compression the clamp ratio |P_B|/|Q_B| has a pole there),
+        the clamp cannot hold at all: it slipped before, at the first root of the clamp test
+        between the start of the step and the zero of Q_B. The test, with |Q_B|, may be positive
+        again at both ends of the step, so it is searched up to that zero. Where the whole clamp
+        load passes through zero (P_B and Q_B together, e.g. the free rod reversing from
+        compression to tension) B holds throughout and nothing is returned.
+        """
+        if cur.result.clamp_mode is not ClampMode.STICK:
+            return []
+        q0, q1 = cur.result.values["Q_B"], trial.values["Q_B"]
+        load = max(abs(cur.result.values["P_B"]) + abs(q0), abs(trial.values["P_B"]) + abs(q1))
+        if not (q0 * q1 < 0 and min(abs(q0), abs(q1)) > 1e-9 * load):
+            return []
+        u_q = brentq(lambda u: at(u).values["Q_B"], u0, u1, xtol=self.event_xtol, rtol=1e-15)
+        r_q = at(u_q)
+        if abs(r_q.values["P_B"]) <= 1e-6 * load:
+            return []
+        e_q = self._events(r_q)
+        # at the zero of Q_B the test is -|P_B|/|P_B| + 1e-10 < 0 for the direction of P_B
+        return crossings(u_q, e_q, {k for k in ("clamp_out", "clamp_in") if e_q.get(k, 1.0) < 0})
 
     # -- transitions ---------------------------------------------------------------------
     def _transition(self, cur, kind, u, at: StepResult, target, results, events) -> tuple[StepResult, bool]:

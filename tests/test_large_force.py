@@ -51,3 +51,32 @@ def test_shape_and_clearance_under_large_tension_come_from_the_rod():
     xB, yB = ch.clamp_b
     assert r.shape.x[-1] == pytest.approx(xB, abs=TOL) and r.shape.y[-1] == pytest.approx(yB, abs=TOL)
     assert r.shape.theta[-1] == pytest.approx(-ch.psi / 2, abs=TOL)
+
+
+def test_clamp_slip_before_the_shear_at_B_reverses():
+    """Under large compression the clamp's lateral reaction Q_B changes sign while P_B grows
+    (psi = 150 deg, eta = 0.8, mu_l = 0: near F_A = 155), so |P_B|/|Q_B| has a pole and B slips
+    before it for any mu_B. With mu_B = 1000 the clamp test mu_B |Q_B| - P_B is positive at both
+    ends of the step 130 -> 170 and negative only in a narrow band before the pole: the slip must
+    still be found there, with B exactly at its friction limit."""
+    ch, fr = CircularChannel.from_degrees(150.0, 0.8), Friction(0.0, 1000.0)
+    st = Stepper(ch, fr, control="force")
+    s = st.init()
+    for F in (2.0, 10.0, 40.0, 100.0, 130.0):
+        out = st.step(s, F)
+        assert not out.stopped
+        s = out.state
+    q130 = s.result["Q_B"]
+    # the pole, located independently on the B-stuck branch (which does not depend on mu_B:
+    # solved with mu_B = 1e12 so that the clamp never limits it): Q_B = 0
+    from scipy.optimize import brentq
+
+    ref = Stepper(ch, Friction(0.0, 1e12), control="force")
+    s_ref = ref.adopt(s)
+    F_pole = brentq(lambda F: ref.on_branch(s_ref, F)["Q_B"], 130.0, 170.0, xtol=1e-8)
+    out = st.step(s, 170.0)
+    assert out.stopped
+    r = out.state.result
+    assert 130.0 < r["F_A"] < F_pole
+    assert r["Q_B"] * q130 > 0
+    assert abs(r["P_B"]) == pytest.approx(1000.0 * abs(r["Q_B"]), rel=1e-8)
