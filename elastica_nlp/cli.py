@@ -130,7 +130,11 @@ def _add_force(p: argparse.ArgumentParser) -> None:
         "--dF", type=float, default=0.1, help="force increment [EI/r_o^2] (default 0.1, as the paper)"
     )
     p.add_argument(
-        "--F-limit", type=float, default=50.0, help="give up if B still holds at |F_A| = this [EI/r_o^2]"
+        "--F-limit",
+        type=float,
+        default=None,
+        help="your own cap on |F_A| [EI/r_o^2]: an error if reached before clamp B slips or is shown "
+        "to hold at every force (default: no cap)",
     )
 
 
@@ -325,7 +329,7 @@ def _partial(exc: StepperError, channel, friction, control, csv: FsPath | None, 
 def _cmd_max_insertion(args, progress: Progress) -> int:
     channel, friction, disc = _inputs(args)
     dF = _positive("dF", args.dF, "EI/r_o^2")
-    F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
+    F_limit = None if args.F_limit is None else _positive("F_limit", args.F_limit, "EI/r_o^2")
     t0 = time.perf_counter()
     m = max_insertion(
         channel,
@@ -352,12 +356,15 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
         _print_json(d)
         return 0
     print(_header(f"Delta_l_max^({sup}) ({args.direction})", channel, friction))
-    if m.dl_max is None:
+    if m.outcome == "slips_at_once":
         cot = 1.0 / math.tan(channel.psi / 2)
         print(
             f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
             f"(mu_clamp = {friction.mu_clamp:g} < cot(psi/2) = {cot:.4f})"
         )
+    elif m.outcome == "holds":
+        print("  dl_max does not exist: no maximal insertion, clamp B holds at every force")
+        print(f"  reason: {m.reason}")
     else:
         print(f"  dl_max = {m.dl_max:.6f} r_o")
         print(f"  F_max  = {m.F_max:+.6f} EI/r_o^2")
@@ -374,7 +381,7 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
 def _cmd_cycle(args, progress: Progress) -> int:
     channel, friction, disc = _inputs(args)
     dF = _positive("dF", args.dF, "EI/r_o^2")
-    F_limit = _positive("F_limit", args.F_limit, "EI/r_o^2")
+    F_limit = None if args.F_limit is None else _positive("F_limit", args.F_limit, "EI/r_o^2")
     stem = None if args.out is None else args.out / f"cycle_{args.direction}"
     t0 = time.perf_counter()
     try:
@@ -392,7 +399,8 @@ def _cmd_cycle(args, progress: Progress) -> int:
         raise
     seconds = time.perf_counter() - t0
     F_max = p.meta["F_max"]
-    exists = abs(F_max) > 1e-6 and p.meta["dl_max"] is not None
+    # the same outcomes as max-insertion: B slips (dl_max), slips at once, or holds at every force
+    exists = p.meta["outcome"] == "slips"
     dl_max = abs(p.meta["dl_max"]) if exists else None
     at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
     contact = at_max.pattern.contact.value if (exists and at_max is not None) else Contact.NONE.value
@@ -404,6 +412,8 @@ def _cmd_cycle(args, progress: Progress) -> int:
         F_max=F_max,
         contact_at_protrusion=contact,
         energy_dissipated=p.input_work,
+        outcome=p.meta["outcome"],
+        reason=p.meta["reason"],
         dF=dF,
         seconds=seconds,
     )
@@ -421,8 +431,14 @@ def _cmd_cycle(args, progress: Progress) -> int:
         return 0
     sup = "C" if args.direction == "push" else "T"
     print(_header(f"load-unload cycle ({args.direction}, dF = {dF:g})", channel, friction))
-    print(f"  dl_max = Delta_l_max^({sup}) = {_fmt(dl_max)} r_o   at F_max = {F_max:+.6f} EI/r_o^2")
-    print(f"  contact at protrusion: {contact}")
+    if exists:
+        print(f"  dl_max = Delta_l_max^({sup}) = {_fmt(dl_max)} r_o   at F_max = {F_max:+.6f} EI/r_o^2")
+        print(f"  contact at protrusion: {contact}")
+    else:
+        turn = (
+            "" if p.meta["outcome"] == "slips_at_once" else f"; loading turned at F_A = {F_max:+.6f} EI/r_o^2"
+        )
+        print(f"  dl_max does not exist ({p.meta['reason']}){turn}")
     print(f"  energy dissipated (work of F_A over the cycle) = {p.input_work:.6g} EI/r_o")
     if args.bench:
         print(_bench_text(s["bench"]))

@@ -15,6 +15,7 @@ import numpy as np
 from .equilibrium import StepResult
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
+from .loading import Loaded, follow_force, force_grid, load
 from .patterns import ClampMode, Contact, Control
 from .stepper import Event, Stepper, StepperError, StepperState
 
@@ -145,47 +146,23 @@ def _direction_sign(direction: str) -> float:
     return 1.0 if direction == "push" else -1.0
 
 
-def _load(
-    st: Stepper,
-    state: StepperState,
-    sgn: float,
-    dF: float,
-    F_limit: float,
-    progress: Progress | None,
-    growth: float = 0.0,
-):
-    """Raise |F_A| until clamp B slips (or F_limit); returns (state, results, events, stopped).
-
-    Increments are ``dF`` (the paper's grid), or with ``growth`` > 0 the larger of ``dF`` and
-    ``growth * |F_A|``: transitions are located exactly whatever the increment, so a search for
-    the slip of B need not crawl through large forces.
-    """
-    results: list[StepResult] = [state.result]
-    events: list[Event] = []
-    k = 0
-    F = 0.0
-    while True:
-        k += 1
-        F = min(k * dF, F_limit) if growth == 0.0 else min(F + max(dF, growth * F), F_limit)
-        state, stopped = _force_step(st, state, sgn * F, results, events, progress)
-        if stopped or F >= F_limit:
-            return state, results, events, stopped
+def _undecided(loaded: Loaded, F_limit: float, what: str) -> StepperError:
+    """The user's force cap was reached before the mechanics decided whether B slips."""
+    return StepperError(
+        f"{what}: the force cap |F_A| = F_limit = {F_limit:g} [EI/r_o^2] was reached before clamp B "
+        f"slipped or was shown to hold at every force ({loaded.status}); raise F_limit, or leave it "
+        "unset (no cap)",
+        loaded.state,
+        loaded.results,
+        loaded.events,
+        kind="force_limit",
+    )
 
 
-def _force_step(st, state, target, results, events, progress) -> tuple[StepperState, bool]:
-    """One force-control step appended to ``results``/``events``; a failure carries the whole path."""
-    try:
-        out = st.step(state, target)
-    except StepperError as exc:
-        exc.results = results + exc.results
-        exc.events = events + exc.events
-        raise
-    results += out.results
-    events += out.events
-    if progress:
-        r = out.state.result
-        progress(f"F_A = {out.state.input:+.4f}  dl = {r['dl']:+.6f}  {r.label}")
-    return out.state, out.stopped
+#: the force grid of a load-unload cycle: steps dF up to UNIFORM_STEPS dF, then growing by
+#: CYCLE_GROWTH |F_A| per step (same relative resolution; a slip at |F_A| ~ 1e3 is reached in
+#: a few hundred steps rather than 1e4)
+UNIFORM_STEPS, CYCLE_GROWTH = 100, 0.05
 
 
 def load_unload(
@@ -194,38 +171,66 @@ def load_unload(
     *,
     direction: str = "push",
     dF: float = 0.1,
-    F_limit: float = 50.0,
+    F_limit: float | None = None,
     discretisation: Discretisation | None = None,
     options: SolverOptions | None = None,
     progress: Progress | None = None,
 ) -> Path:
     """Force-controlled load-unload cycle (Figs 5-6).
 
-    F_A is raised in increments ``dF`` from zero until clamp B starts to slip (located exactly:
-    the force cannot rise further), then lowered in the same increments back to zero.
+    F_A is raised in increments ``dF`` (growing by 5 % of |F_A| beyond 100 ``dF``) from zero
+    until clamp B starts to slip (located exactly: the force cannot rise further), then lowered
+    on the same grid back to zero. Where B is shown to hold at every force (no maximal
+    insertion, :func:`~elastica_nlp.clamp_limit.judge_clamp`) the loading turns where that is
+    shown. A fold of the force-controlled path is passed in displacement control and recorded
+    (``fold`` and ``fold_landing`` events), on loading and unloading alike, so the loop closes.
+
+    Parameters
+    ----------
+    F_limit : float, optional
+        The user's own cap on |F_A| [EI/r_o^2]; reaching it before B slips or is shown to hold
+        raises :class:`StepperError` with ``kind="force_limit"``. Default: no cap.
+
+    ``meta`` of the returned path: ``F_max``, ``dl_max`` (None when there is no maximal
+    insertion), ``B_slipped``, ``outcome`` (as :attr:`MaxInsertion.outcome`), ``reason``.
     """
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
-    state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress)
+    loaded = load(st, state, sgn, force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF), F_limit, progress)
+    if loaded.outcome == "cap":
+        raise _undecided(loaded, F_limit, "load-unload cycle")  # type: ignore[arg-type]
+    state, results, events = loaded.state, loaded.results, loaded.events
     F_max = state.input
-    n = int(math.floor(abs(F_max) / dF + 1e-12))
-    # unload on the paper's grid: first down to the next multiple of dF, then by dF to zero
-    grid = [sgn * k * dF for k in range(n, 0, -1) if k * dF < abs(F_max) - 1e-12] + [0.0]
-    for target in grid:
-        state, _ = _force_step(st, state, target, results, events, progress)
-    meta = {"F_max": F_max, "dl_max": _dl_at(events), "B_slipped": stopped, "direction": direction}
+    outcome, reason = _outcome(loaded, channel, friction)
+    # unload on the loading grid: first down to the grid point below F_max, then to zero
+    grid: list[float] = []
+    for F in force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF):
+        if F >= abs(F_max) - 1e-12 * max(1.0, abs(F_max)):
+            break
+        grid.append(sgn * F)
+    for target in grid[::-1] + [0.0]:
+        state, _ = follow_force(st, state, target, results, events, progress)
+    meta = {
+        "F_max": F_max,
+        "dl_max": _dl_at(events) if outcome == "slips" else None,
+        "B_slipped": loaded.outcome == "slip",
+        "direction": direction,
+        "outcome": outcome,
+        "reason": reason,
+    }
     return Path(channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta)
 
 
-def _check_force_steps(dF: float, F_limit: float) -> tuple[float, float]:
+def _check_force_steps(dF: float, F_limit: float | None) -> tuple[float, float | None]:
     dF = check_finite("dF", dF, "EI/r_o^2")
-    F_limit = check_finite("F_limit", F_limit, "EI/r_o^2")
     if dF <= 0:
         raise ValueError(f"dF must be > 0 [EI/r_o^2], got {dF!r}")
-    if F_limit <= 0:
-        raise ValueError(f"F_limit must be > 0 [EI/r_o^2], got {F_limit!r}")
+    if F_limit is not None:
+        F_limit = check_finite("F_limit", F_limit, "EI/r_o^2")
+        if F_limit <= 0:
+            raise ValueError(f"F_limit must be > 0 [EI/r_o^2] or None (no cap), got {F_limit!r}")
     return dF, F_limit
 
 
@@ -236,11 +241,39 @@ def _dl_at(events: Sequence[Event]) -> float | None:
     return None
 
 
+def _outcome(loaded: Loaded, channel: CircularChannel, friction: Friction) -> tuple[str, str]:
+    """(outcome, reason) of a loading that ended in a slip of B or in a no-slip verdict."""
+    if loaded.outcome == "holds":
+        return "holds", f"clamp B holds at every force: {loaded.verdict.reason}"  # type: ignore[union-attr]
+    if abs(loaded.state.result.values["F_A"]) <= 1e-6:
+        cot = 1.0 / math.tan(channel.psi / 2)
+        return "slips_at_once", (
+            f"clamp B slips at once, before the rod deforms: the free rod has |P_B|/|Q_B| = cot(psi/2) "
+            f"= {cot:.6g} > mu_B = {friction.mu_clamp:.6g}"
+        )
+    r = loaded.state.result
+    return "slips", f"clamp B slips at F_A = {r.values['F_A']:.10g} ({r.label})"
+
+
 @dataclass(frozen=True)
 class MaxInsertion:
     """Maximal insertion (C, push) or extraction (T, pull) before clamp B slips.
 
-    ``dl_max`` is None when B slips at once (mu_B below the threshold cot(psi/2), Fig. 9).
+    Attributes
+    ----------
+    dl_max : float or None
+        Delta_l_max [r_o]; None where there is no maximal insertion (``outcome`` says why).
+    F_max : float
+        F_A where B slips [EI/r_o^2]; where B holds at every force, the force at which that
+        was shown.
+    contact_at_protrusion : str
+        Contact pattern when B slips ('none', 'point', 'line').
+    outcome : str
+        'slips' (Delta_l_max exists), 'slips_at_once' (mu_B below the threshold cot(psi/2):
+        B slips before the rod deforms, Fig. 9) or 'holds' (B is shown to hold at every force:
+        mu_B above the supremum of |P_B|/|Q_B| along the path, docs/model.md).
+    reason : str
+        The evidence for ``outcome``, in words and numbers.
     """
 
     dl_max: float | None
@@ -248,12 +281,16 @@ class MaxInsertion:
     contact_at_protrusion: str
     direction: str
     path: Path
+    outcome: str = "slips"
+    reason: str = ""
 
     def to_dict(self) -> dict:
         return {
             "dl_max": self.dl_max,
             "F_max": self.F_max,
             "contact_at_protrusion": self.contact_at_protrusion,
+            "outcome": self.outcome,
+            "reason": self.reason,
             "direction": self.direction,
             "psi_deg": self.path.channel.psi_deg,
             "eta": self.path.channel.eta,
@@ -263,39 +300,59 @@ class MaxInsertion:
         }
 
 
+#: growth of the force steps of :func:`max_insertion` (the larger of dF and 25 % of |F_A|)
+INSERTION_GROWTH = 0.25
+
+
 def max_insertion(
     channel: CircularChannel,
     friction: Friction,
     *,
     direction: str = "push",
     dF: float = 0.1,
-    F_limit: float = 50.0,
+    F_limit: float | None = None,
     discretisation: Discretisation | None = None,
     options: SolverOptions | None = None,
     progress: Progress | None = None,
 ) -> MaxInsertion:
-    """Delta_l_max^(C) (``direction='push'``) or Delta_l_max^(T) (``'pull'``), Section 4 and Figs 9-11."""
+    """Delta_l_max^(C) (``direction='push'``) or Delta_l_max^(T) (``'pull'``), Section 4 and Figs 9-11.
+
+    |F_A| is raised on a growing grid (the larger of ``dF`` and 25 % of |F_A|; every transition
+    is located exactly) until clamp B slips, or until B is shown to hold at every larger force
+    (``outcome='holds'``: mu_B exceeds the supremum of |P_B|/|Q_B| along the path, from the
+    taut-string limit under tension, docs/model.md). There is no fixed force ceiling.
+
+    Parameters
+    ----------
+    F_limit : float, optional
+        The user's own cap on |F_A| [EI/r_o^2]; reaching it before either answer raises
+        :class:`StepperError` with ``kind="force_limit"``. Default: no cap.
+
+    Raises
+    ------
+    StepperError
+        The path could not be followed to an answer (``kind`` and the message say why; the
+        message also says where the clamp ratio stands), with the verified path so far.
+    """
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
-    state, results, events, stopped = _load(st, state, sgn, dF, F_limit, progress, growth=0.25)
-    path = Path(channel, friction, Control.FORCE, results, events, kind="max_insertion")
-    if not stopped:
-        raise StepperError(
-            f"clamp B still holds at |F_A| = {F_limit:g} [EI/r_o^2]: no maximal insertion below that force",
-            state,
-            results,
-            events,
-        )
-    r = state.result
-    exists = abs(r.values["F_A"]) > 1e-6
+    loaded = load(st, state, sgn, force_grid(dF, INSERTION_GROWTH), F_limit, progress)
+    path = Path(channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion")
+    if loaded.outcome == "cap":
+        raise _undecided(loaded, F_limit, "maximal insertion")  # type: ignore[arg-type]
+    outcome, reason = _outcome(loaded, channel, friction)
+    r = loaded.state.result
+    path.meta.update(outcome=outcome, reason=reason)
     return MaxInsertion(
-        dl_max=abs(r.values["dl"]) if exists else None,
+        dl_max=abs(r.values["dl"]) if outcome == "slips" else None,
         F_max=r.values["F_A"],
-        contact_at_protrusion=r.pattern.contact.value if exists else Contact.NONE.value,
+        contact_at_protrusion=r.pattern.contact.value if outcome == "slips" else Contact.NONE.value,
         direction=direction,
         path=path,
+        outcome=outcome,
+        reason=reason,
     )
 
 

@@ -94,13 +94,15 @@ def test_value_error_message_is_the_input_objects(capsys) -> None:
 
 
 def test_stepper_error_one_line_and_progress(capsys) -> None:
-    """B still holds at the force limit: a StepperError, reported in one line, exit status 1;
+    """B still holds at the user's force cap: a StepperError, reported in one line, exit status 1;
     without --quiet the load steps are reported on stderr first."""
     rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", "--dF", "0.1")
     assert rc == 1
     assert out == ""
     lines = err.strip().splitlines()
-    assert lines[-1].startswith("elastica-nlp: error: clamp B still holds")
+    assert lines[-1].startswith(
+        "elastica-nlp: error: maximal insertion: the force cap |F_A| = F_limit = 0.25"
+    )
     assert sum(line.startswith("F_A = ") for line in lines[:-1]) >= 2
     assert "Traceback" not in err
     rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", "--quiet")
@@ -149,3 +151,31 @@ def test_sinusoid_fig7(capsys, tmp_path) -> None:
         rows = list(csv.DictReader(fh))
     assert float(rows[-1]["t"]) == pytest.approx(2.0)
     assert json.loads((tmp_path / "sinusoid.json").read_text())["output_top"] == d["output_top"]
+
+
+@pytest.mark.parametrize(
+    "psi, eta, mu_clamp, outcome",
+    [
+        ("90", "0.5", "1.02", "holds"),
+        ("90", "0.5", "0.98", "slips_at_once"),
+        pytest.param("150", "0.7", "1.0", "slips", marks=pytest.mark.slow),
+    ],
+)
+def test_max_insertion_and_cycle_agree(capsys, psi, eta, mu_clamp, outcome) -> None:
+    """Pull: B holds at every force (psi = 90 deg, eta = 0.5, mu_B above the limit cot(psi/2) = 1
+    of |P_B|/|Q_B|), slips at once (below it), or slips after a deformation (psi = 150 deg,
+    eta = 0.7, beyond the old fixed ceiling |F_A| = 50); both commands report the same outcome
+    with exit status 0."""
+    common = ["--psi-deg", psi, "--eta", eta, "--mu-clamp", mu_clamp, "--direction", "pull", "--json", "-q"]
+    rc, out, err = run(capsys, "max-insertion", *common)
+    assert rc == 0, err
+    m = json.loads(out)
+    rc, out, err = run(capsys, "cycle", *common)
+    assert rc == 0, err
+    c = json.loads(out)
+    assert m["outcome"] == c["outcome"] == outcome
+    if outcome == "slips":
+        assert m["dl_max"] == pytest.approx(c["dl_max"], abs=1e-8)
+    else:
+        assert m["dl_max"] is None and c["dl_max"] is None
+    assert m["reason"] and c["reason"]

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import pytest
 
-from elastica_nlp import CircularChannel, Friction, Stepper
+from elastica_nlp import CircularChannel, Friction, Stepper, StepperError, StepperState, max_insertion
+from elastica_nlp.clamp_limit import tension_limit
+from elastica_nlp.loading import clamp_ratio
 
 TOL = 1e-6  # SolverOptions.verify_tol
 
@@ -80,3 +82,86 @@ def test_clamp_slip_before_the_shear_at_B_reverses():
     assert 130.0 < r["F_A"] < F_pole
     assert r["Q_B"] * q130 > 0
     assert abs(r["P_B"]) == pytest.approx(1000.0 * abs(r["Q_B"]), rel=1e-8)
+
+
+# -- no fixed force ceiling: does clamp B still slip as the force grows? ---------------------------
+PSI150_07 = CircularChannel.from_degrees(150.0, 0.7)
+
+
+def test_slip_beyond_the_old_ceiling_is_found():
+    """Issue 7: psi = 150 deg, eta = 0.7, mu_l = 0.5, mu_B = 1, pull: B slips at |F_A| = 54.16 with
+    Delta_l_max = 0.24743 in line contact (found with the old code and F_limit = 200); the old
+    fixed ceiling |F_A| = 50 refused it."""
+    m = max_insertion(PSI150_07, Friction(0.5, 1.0), direction="pull")
+    assert m.outcome == "slips"
+    assert m.F_max == pytest.approx(-54.16, abs=0.01)
+    assert m.dl_max == pytest.approx(0.24743, abs=1e-5)
+    assert m.contact_at_protrusion == "line"
+
+
+def _stuck_ratio(m, factor):
+    """|P_B|/|Q_B| further along the B-stuck path than ``m`` went, at ``factor`` times its force,
+    computed with mu_B = 1e12 (the B-stuck path does not depend on mu_B)."""
+    ch, fr = m.path.channel, m.path.friction
+    ref = Stepper(ch, Friction(fr.mu_wall, 1e12), control="force")
+    s = ref.adopt(StepperState(m.path.results[-1]))
+    F = m.F_max
+    while abs(F) < factor * abs(m.F_max):
+        F *= 1.25
+        s = ref.step(s, F).state
+    return clamp_ratio(s.result)
+
+
+@pytest.mark.slow
+def test_pull_just_above_the_taut_string_limit_holds():
+    """mu_B = 1.55, 0.10 above the limit cot(alpha) = 1.4517 of |P_B|/|Q_B| under tension
+    (alpha = arccos(2 eta/(1+eta))): B holds at every force — reported as no maximal insertion,
+    with the reason. Checked further along the path: at 4 times the force where that was
+    decided the ratio is still below both the limit and mu_B."""
+    m = max_insertion(PSI150_07, Friction(0.5, 1.55), direction="pull")
+    assert m.outcome == "holds" and m.dl_max is None
+    assert "taut-string limit" in m.reason and "1.45173" in m.reason
+    g_far = _stuck_ratio(m, 4.0)
+    assert clamp_ratio(m.path.results[-1]) < g_far < tension_limit(PSI150_07).ratio < 1.55
+
+
+@pytest.mark.slow
+def test_pull_just_below_the_taut_string_limit_slips():
+    """mu_B = 1.30, 0.15 below the limit 1.4517: B slips, at a force far beyond the old ceiling
+    (near |F_A| = 790), with B exactly at its friction limit there."""
+    m = max_insertion(PSI150_07, Friction(0.5, 1.30), direction="pull")
+    assert m.outcome == "slips"
+    assert -1000.0 < m.F_max < -500.0
+    r = m.path.results[-1]
+    assert clamp_ratio(r) == pytest.approx(1.30, rel=1e-8)
+    assert all(x.success for x in m.path.results)
+
+
+@pytest.mark.parametrize("mu_B, outcome", [(1.02, "holds"), (0.98, "slips_at_once")])
+def test_pull_where_the_chord_clears_the_inner_wall(mu_B, outcome):
+    """psi = 90 deg, eta = 0.5: the chord AB clears the inner wall, the free rod stays free and by
+    symmetry |P_B|/|Q_B| = cot(psi/2) = 1 at every force. Just above, B holds at every force; just
+    below, B slips at once."""
+    m = max_insertion(CircularChannel.from_degrees(90.0, 0.5), Friction(0.5, mu_B), direction="pull")
+    assert m.outcome == outcome and m.dl_max is None
+    if outcome == "holds":
+        assert "chord" in m.reason
+        assert all(r.pattern.contact.value == "none" for r in m.path.results)
+
+
+def test_push_with_a_huge_clamp_friction_still_slips():
+    """Compression has no finite limit: |P_B|/|Q_B| has a pole where Q_B reverses (near
+    F_A = 155 for psi = 150 deg, eta = 0.8, mu_l = 0), so B slips before it for any mu_B."""
+    m = max_insertion(CircularChannel.from_degrees(150.0, 0.8), Friction(0.0, 1000.0))
+    assert m.outcome == "slips"
+    assert 130.0 < m.F_max < 160.0
+    assert clamp_ratio(m.path.results[-1]) == pytest.approx(1000.0, rel=1e-8)
+
+
+def test_user_force_cap_reached_is_a_clear_error():
+    with pytest.raises(StepperError) as exc:
+        max_insertion(PSI150_07, Friction(0.5, 1.0), direction="pull", F_limit=20.0)
+    e = exc.value
+    assert e.kind == "force_limit"
+    assert "F_limit = 20" in str(e) and "tends to cot(alpha) = 1.45173" in str(e)
+    assert e.results and all(r.success for r in e.results)

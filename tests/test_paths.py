@@ -268,3 +268,60 @@ def test_resume_reproduces_path_exactly():
         assert a.keys() == b.keys()
         for k in a:
             assert (a[k] == b[k]) or (math.isnan(a[k]) and math.isnan(b[k])), k
+
+
+# -- folds: limit points of the force-controlled path (issue 7) -----------------------------------
+PSI90_05 = CircularChannel.from_degrees(90.0, 0.5)
+FOLD_FR = Friction(0.5, 1.5)
+
+
+@pytest.fixture(scope="module")
+def fold_reference():
+    """Independent reference for the fold case (psi = 90 deg, eta = 0.5, mu_B = 1.5), computed in
+    displacement control: F_A on a fine grid of Delta_l_A across the free branch's maximum, and
+    the Delta_l_A at which B starts to slip."""
+    st = Stepper(PSI90_05, FOLD_FR, control="displacement")
+    s = st.step(st.init(), 0.28).state
+    F = {}
+    for u in np.arange(0.282, 0.2985, 0.0005):
+        s = st.step(s, float(u)).state
+        F[float(u)] = s.result["F_A"]
+    out = st.step(s, 0.31)
+    slip = next(e for e in out.events if e.kind == "clamp_out")
+    return F, slip.input
+
+
+def test_fold_max_insertion_continues_in_displacement_control(fold_reference):
+    """Issue 7: max-insertion --psi-deg 90 --eta 0.5 --mu-clamp 1.5 stopped with Ipopt's
+    Infeasible_Problem_Detected at F_A = 7.36: a limit point of the force-controlled free branch.
+    It is reported as a fold (F_A at its maximum along the branch), the path continues in
+    displacement control and lands back on force control where F_A regains that value; Delta_l_max
+    is where B slips, as in displacement control."""
+    F_ref, dl_slip = fold_reference
+    m = max_insertion(PSI90_05, FOLD_FR)
+    kinds = [e.kind for e in m.path.events]
+    assert kinds == ["fold", "contact_outer", "fold_landing", "max_force"]
+    fold, _, land, _ = m.path.events
+    # the located maximum is at least every sampled value, and close to the best of them
+    assert fold.input >= max(F_ref.values()) - 1e-9
+    assert fold.input - max(F_ref.values()) < 1e-5
+    assert fold.result["dl"] == pytest.approx(max(F_ref, key=F_ref.get), abs=5e-4)
+    assert land.input == pytest.approx(fold.input, abs=1e-9)
+    assert land.result["dl"] > fold.result["dl"]  # the snap-through lands further in
+    assert m.outcome == "slips" and m.dl_max == pytest.approx(dl_slip, abs=1e-8)
+    assert all(r.success for r in m.path.results)
+
+
+@pytest.mark.slow
+def test_fold_cycle_closes_and_agrees_with_max_insertion(fold_reference):
+    """The load-unload cycle passes the fold on loading and the corner where the rod leaves the
+    wall on unloading (F_A has a minimum there along the branch) in displacement control; the
+    loop closes at the unloaded state and gives the same Delta_l_max as max_insertion."""
+    _, dl_slip = fold_reference
+    p = load_unload(PSI90_05, FOLD_FR)
+    kinds = [e.kind for e in p.events]
+    assert kinds.count("fold") == 2 and kinds.count("fold_landing") == 2
+    assert p.meta["outcome"] == "slips" and p.meta["dl_max"] == pytest.approx(dl_slip, abs=1e-8)
+    last = p.results[-1]
+    assert last["F_A"] == 0.0 and abs(last["dl"]) < 1e-8
+    assert all(r.success for r in p.results)

@@ -121,12 +121,12 @@ def test_partial_path_saved_as_it_goes(tmp_path):
 
 # -- failures keep what they had -----------------------------------------------------------------
 def test_failure_carries_verified_path_and_resumable_state():
-    """A request no equilibrium can carry (clamp B never slips below F_limit) raises with the
-    last verified state and the path so far, which resumes."""
+    """The user's force cap reached before B slips raises, saying so, with the last verified
+    state and the path so far, which resumes."""
     with pytest.raises(StepperError) as exc:
         max_insertion(PSI150, FR, F_limit=1.0)
     e = exc.value
-    assert "still holds" in str(e)
+    assert e.kind == "force_limit" and "force cap" in str(e)
     assert e.results and all(r.success for r in e.results)
     assert e.state.result.success
     st = Stepper(PSI150, FR, control="force")
