@@ -590,6 +590,15 @@ class Stepper:
             wm = WallMode.ROLL
         elif kind in ("clamp_out", "clamp_in"):
             if self.control is Control.FORCE:
+                if not at.success:
+                    # the located slip point is the answer (Delta_l_max): never returned unverified
+                    raise StepperError(
+                        f"clamp B slips at input {u:.10g}, but that equilibrium does not verify: "
+                        + at.message,
+                        cur,
+                        results,
+                        events,
+                    )
                 return at, True
             cm = ClampMode.SLIP_OUT if kind == "clamp_out" else ClampMode.SLIP_IN
         elif kind == "clamp_stick":

@@ -165,3 +165,19 @@ def test_user_force_cap_reached_is_a_clear_error():
     assert e.kind == "force_limit"
     assert "F_limit = 20" in str(e) and "tends to cot(alpha) = 1.45173" in str(e)
     assert e.results and all(r.success for r in e.results)
+
+
+@pytest.mark.parametrize(
+    "psi, eta, mu_l, mu_B",
+    [(130.63278329049, 0.5803347732519081, 0.7891354310202764, 0.6650343997292198)],
+)
+def test_slip_point_under_tension_is_verified(psi, eta, mu_l, mu_B):
+    """From the exploration (seed 7): a pull whose slip of B lies where the one-pass
+    re-integration is already ill-conditioned (|F_A| = 23.7, wide gap). Before, max_insertion
+    returned that slip point unverified (the clamp forces, from the drifted one-pass theta_C, put
+    B 4.8e-6 outside its cone); every returned step must verify, B at its limit there."""
+    m = max_insertion(CircularChannel.from_degrees(psi, eta), Friction(mu_l, mu_B), direction="pull")
+    assert m.outcome == "slips"
+    assert all(r.success for r in m.path.results)
+    r = m.path.results[-1]
+    assert r.verification.margins["clamp_cone"] == pytest.approx(0.0, abs=1e-8)
