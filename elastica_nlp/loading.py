@@ -28,7 +28,7 @@ from scipy.optimize import brentq, minimize_scalar
 from .clamp_limit import RatioSample, Verdict, judge_clamp, tension_limit
 from .equilibrium import StepResult
 from .inputs import CircularChannel
-from .patterns import Contact, Control, WallMode
+from .patterns import ClampMode, Contact, Control, WallMode
 from .stepper import Event, Stepper, StepperError, StepperState
 
 __all__ = ["Loaded", "load", "force_grid", "follow_force", "clamp_ratio"]
@@ -172,7 +172,7 @@ def follow_force(
             return _through_fold(st, state, target, results, events, progress, exc)
         results += exc.results
         events += exc.events
-        if exc.kind == "unmodelled":
+        if exc.kind == "unmodelled" or _grid_limited(st, exc):
             exc.results, exc.events = list(results), list(events)
             raise
         return _through_fold(st, exc.state, target, results, events, progress, exc)
@@ -182,6 +182,14 @@ def follow_force(
         r = out.state.result
         progress(f"F_A = {out.state.input:+.4f}  dl = {r['dl']:+.6f}  {r.label}")
     return out.state, out.stopped
+
+
+def _grid_limited(st: Stepper, exc: StepperError) -> bool:
+    """The step failed only on verification residuals with the grid already at its finest: the
+    boundary layers of a very large force are not resolved, which the other control does not
+    change (no fold behind it)."""
+    finest = st.disc.nodes >= st.max_nodes and st.disc.substeps >= st.max_substeps
+    return finest and exc.kind == "no_convergence" and "residual" in str(exc) and "Ipopt" not in str(exc)
 
 
 def _displacement_stepper(st: Stepper) -> Stepper:
@@ -195,7 +203,7 @@ def _displacement_stepper(st: Stepper) -> Stepper:
         max_halvings=st.max_halvings,
         max_events_per_step=st.max_events,
     )
-    d.max_nodes = st.max_nodes
+    d.max_nodes, d.max_substeps = st.max_nodes, st.max_substeps
     return d
 
 
@@ -306,7 +314,15 @@ def _through_fold(
         stuck = None
         if slip is not None:
             # the slip point with B still stuck: the force may regain the fold's value before it
-            stuck = _stuck_at(sd, trail[-1], slip)
+            try:
+                stuck = _stuck_at(sd, trail[-1], slip)
+            except StepperError as exc:
+                raise give_up(
+                    f"B slips at Delta_l_A = {slip.input:.10g}, not verified with B stuck ({exc})",
+                    cur,
+                    trail,
+                    tev,
+                ) from None
             trail.append(stuck)
         landed = scan_trail()
         if landed is not None:
@@ -347,10 +363,11 @@ def _same_branch(a: StepResult, b: StepResult) -> bool:
 
 def _stuck_at(sd: Stepper, before: StepResult, slip: Event) -> StepResult:
     """The equilibrium at the slip point with B still stuck (at its friction limit)."""
-    try:
-        return sd.on_branch(StepperState(before), slip.input)
-    except StepperError:
-        return slip.result
+    if before.clamp_mode is not ClampMode.STICK:
+        raise StepperError(
+            f"B slips at Delta_l_A = {slip.input:.10g} from a slipping state", StepperState(before), [], []
+        )
+    return sd.on_branch(StepperState(before), slip.input)
 
 
 def _locate_fold(sd: Stepper, trail: list[StepResult], b: int, sense: float) -> tuple[float, StepResult]:

@@ -96,7 +96,9 @@ class StepperError(RuntimeError):
         self.state = state
         self.results = results
         self.events = events
-        #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter"
+        #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter",
+        #: "force_limit" (the user's force cap reached undecided), "no_equilibrium" (an input the
+        #: rod cannot reach, e.g. pulled shorter than the taut string with B holding)
         self.kind = kind
 
 
@@ -156,6 +158,8 @@ class Stepper:
         self._solves = 0
         #: the grid is refined at most to four times the requested nodes
         self.max_nodes = 4 * self.disc.nodes
+        #: then the RK4 substeps per interval are refined, up to four times the requested ones
+        self.max_substeps = 4 * self.disc.substeps
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
@@ -184,6 +188,10 @@ class Stepper:
         r = state.result
         if r.control is self.control:
             return state
+        if self.control is Control.FORCE and r.clamp_mode is not ClampMode.STICK:
+            raise StepperError(
+                f"a state with B slipping ({r.label}) has no force-controlled equilibrium", state, [], []
+            )
         if r.discretisation.nodes > self.disc.nodes:
             self.disc = r.discretisation
             self.max_nodes = max(self.max_nodes, self.disc.nodes)
@@ -241,18 +249,27 @@ class Stepper:
             r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
-            and self.disc.nodes < self.max_nodes
+            and (finer := self._finer()) is not None
             and all(p.startswith("residual") for p in r.verification.problems)
             # a grid effect is a residual near the tolerance, not a wrong solution
             and r.verification.max_residual < 1e3 * self.opts.verify_tol
         ):
             refinements += 1
-            finer = Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
             r2 = run(finer, r.to_guess())
             if not r2.verification.accurate:
                 break
             self.disc, r = finer, r2
         return r
+
+    def _finer(self) -> Discretisation | None:
+        """The next finer grid: twice the intervals up to ``max_nodes``, then twice the RK4
+        substeps up to ``max_substeps`` (the boundary layers of width |F_A|^(-1/2) under large
+        tension need a finer integrator, not more unknowns), or None."""
+        if self.disc.nodes < self.max_nodes:
+            return Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
+        if self.disc.substeps < self.max_substeps:
+            return Discretisation(nodes=self.disc.nodes, substeps=2 * self.disc.substeps)
+        return None
 
     def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:
         """Solution at input ``u`` on the branch of ``cur`` (same pattern and modes)."""

@@ -358,7 +358,9 @@ def verify(
     ddlB = v["dl_B"] - dl_B_ref
     if clamp_mode is ClampMode.STICK:
         r["clamp_stick"] = abs(ddlB)
-        if cone_B < -tol:
+        # the clamp forces are verified to tol relative to their size above 1, so is the cone
+        # (at a located slip of B the cone is at equality: |F_A| ~ 1e4 gives |P_B| ~ 1e4)
+        if cone_B < -tol * max(1.0, abs(P_B) + abs(Q_B)):
             ver.violations.append(
                 f"clamp B cannot hold: |P_B| = {abs(P_B):.6g} > "
                 f"mu_B |Q_B| = {friction.mu_clamp * abs(Q_B):.6g}"
