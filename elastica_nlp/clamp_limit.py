@@ -48,11 +48,19 @@ class TensionLimit:
         alpha, the angle between the string leaving B and the clamp axis [rad].
     route : str
         'inner wall' (the string wraps the inner wall) or 'chord' (the chord AB clears it).
+    length : float
+        Length of the taut string from A to B [r_o]: with B stuck the rod is longer, so
+        Delta_l > length - s_B0 (:meth:`dl_limit`).
     """
 
     ratio: float
     angle: float
     route: str
+    length: float = math.nan
+
+    def dl_limit(self, channel: CircularChannel) -> float:
+        """The smallest Delta_l with B stuck, length - s_B0 [r_o] (approached as F_A -> -oo)."""
+        return self.length - channel.s_b0
 
 
 def tension_limit(channel: CircularChannel) -> TensionLimit:
@@ -62,11 +70,15 @@ def tension_limit(channel: CircularChannel) -> TensionLimit:
     inside it (distance d = (1+eta)/2 cos(psi/2) from O below eta), else the chord itself.
     """
     psi, eta = channel.psi, channel.eta
-    d = 0.5 * (1.0 + eta) * math.cos(psi / 2)
+    r = 0.5 * (1.0 + eta)
+    d = r * math.cos(psi / 2)
     if d < eta:
-        alpha = math.acos(2.0 * eta / (1.0 + eta))
-        return TensionLimit(1.0 / math.tan(alpha), alpha, "inner wall")
-    return TensionLimit(1.0 / math.tan(psi / 2), psi / 2, "chord")
+        alpha = math.acos(eta / r)
+        # two tangents from the clamps and the wrap between the tangent points (angle
+        # arccos(eta / r) = alpha from each clamp's radius)
+        length = 2.0 * math.sqrt(r * r - eta * eta) + eta * (psi - 2.0 * alpha)
+        return TensionLimit(1.0 / math.tan(alpha), alpha, "inner wall", length)
+    return TensionLimit(1.0 / math.tan(psi / 2), psi / 2, "chord", 2.0 * r * math.sin(psi / 2))
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .clamp_limit import tension_limit
 from .equilibrium import StepResult
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .io import write_csv, write_json
@@ -384,14 +385,29 @@ def displacement_history(
     results = [state.result]
     events: list[Event] = []
     path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history")
+    lim = tension_limit(channel)
     for i, target in enumerate(u):
         if target == state.input:
             continue
+        r = state.result
+        if (
+            r.clamp_mode is ClampMode.STICK
+            and friction.mu_clamp > lim.ratio
+            and target - r.values["dl_B"] <= lim.dl_limit(channel)
+        ):
+            # no step can get there: shorter than the taut string with B holding at any force
+            exc = StepperError("", state, list(results), list(events))
+            _beyond_taut_string(exc, channel, friction, float(target))
+            exc.args = (
+                f"input Delta_l_A = {float(target):.10g} cannot be reached from {state.input:.10g}{exc}",
+            )
+            raise exc
         try:
             out = st.step(state, float(target))
         except StepperError as exc:
             exc.results = results + exc.results
             exc.events = events + exc.events
+            _beyond_taut_string(exc, channel, friction, float(target))
             raise
         results += out.results
         events += out.events
@@ -403,6 +419,37 @@ def displacement_history(
             on_step(path)
     path.meta["final_state"] = state.to_dict()
     return path
+
+
+def _beyond_taut_string(
+    exc: StepperError, channel: CircularChannel, friction: Friction, target: float
+) -> None:
+    """Say so when a displacement-controlled input asks, with B stuck, for a Delta_l the rod
+    cannot reach: it is never shorter than the taut string from A to B (docs/model.md, "No
+    maximal insertion"), so Delta_l > length - s_B0. If moreover mu_B exceeds the limit cot(alpha)
+    of |P_B|/|Q_B| under tension, B does not slip at any force either: no equilibrium exists and
+    the error's kind becomes "no_equilibrium"."""
+    r = exc.state.result
+    if r.clamp_mode is not ClampMode.STICK or r.values["F_A"] > 0:
+        return
+    lim = tension_limit(channel)
+    wanted = target - r.values["dl_B"]
+    floor = lim.dl_limit(channel)
+    if wanted > floor:
+        return
+    holds = friction.mu_clamp > lim.ratio
+    exc.args = (
+        f"{exc}; with B stuck the rod cannot be shorter than the taut string from A to B "
+        f"(Delta_l > {floor:.6g}) and this input asks for Delta_l = {wanted:.6g}"
+        + (
+            f"; mu_B = {friction.mu_clamp:.6g} exceeds the limit cot(alpha) = {lim.ratio:.6g} of "
+            "|P_B|/|Q_B| under tension, so B does not slip either: no equilibrium exists"
+            if holds
+            else f"; B slips first, at a force beyond reach (mu_B below the limit {lim.ratio:.6g})"
+        ),
+    )
+    if holds:
+        exc.kind = "no_equilibrium"
 
 
 def sinusoid_input(amplitude: float, cycles: float, steps_per_quarter: int = 12) -> np.ndarray:

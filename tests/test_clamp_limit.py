@@ -133,3 +133,34 @@ def test_compression_needs_two_windows_to_agree():
     assert v is not None and v.holds and v.sup == pytest.approx(2.0, abs=0.05)
     pole = [RatioSample(f, 1.0 / (1.0 - f / 1000.0), "line") for f in 10.0 * 1.25 ** np.arange(20)]
     assert judge_clamp(pole, 50.0, tension=False, channel=CH) is None
+
+
+@pytest.mark.parametrize("psi, eta", [(150.0, 0.7), (90.0, 0.5), (120.0, 0.6), (175.0, 0.95)])
+def test_taut_string_length_matches_construction(psi, eta):
+    """Length of the shortest path from A to B outside the inner disc: the chord, or two tangent
+    segments and the arc of the inner circle between the tangent points (built here from the
+    tangent points' positions)."""
+    ch = CircularChannel.from_degrees(psi, eta)
+    centre, A, B = np.array(ch.centre), np.zeros(2), np.array(ch.clamp_b)
+
+    def tangent_point(P, toward):
+        op = P - centre
+        gamma = math.acos(ch.eta / np.linalg.norm(op))
+        pts = []
+        for sgn in (1.0, -1.0):
+            c, s = math.cos(sgn * gamma), math.sin(sgn * gamma)
+            pts.append(
+                centre
+                + ch.eta * np.array([c * op[0] - s * op[1], s * op[0] + c * op[1]]) / np.linalg.norm(op)
+            )
+        return min(pts, key=lambda p: np.linalg.norm(p - toward))
+
+    lim = tension_limit(ch)
+    if lim.route == "chord":
+        expected = float(np.linalg.norm(B - A))
+    else:
+        ta, tb = tangent_point(A, B), tangent_point(B, A)
+        ang = math.acos(np.clip(np.dot(ta - centre, tb - centre) / ch.eta**2, -1.0, 1.0))
+        expected = float(np.linalg.norm(ta - A) + ch.eta * ang + np.linalg.norm(B - tb))
+    assert lim.length == pytest.approx(expected, rel=1e-12)
+    assert lim.dl_limit(ch) == pytest.approx(expected - ch.s_b0, rel=1e-12)

@@ -8,9 +8,19 @@ displacement control.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from elastica_nlp import CircularChannel, Friction, Stepper, StepperError, StepperState, max_insertion
+from elastica_nlp import (
+    CircularChannel,
+    Friction,
+    Stepper,
+    StepperError,
+    StepperState,
+    displacement_history,
+    max_insertion,
+)
 from elastica_nlp.clamp_limit import tension_limit
 from elastica_nlp.loading import clamp_ratio
 
@@ -101,9 +111,9 @@ def test_slip_beyond_the_old_ceiling_is_found():
 
 def _stuck_ratio(m, factor):
     """|P_B|/|Q_B| further along the B-stuck path than ``m`` went, at ``factor`` times its force,
-    computed with mu_B = 1e12 (the B-stuck path does not depend on mu_B)."""
+    computed with mu_B = 100 (the B-stuck path does not depend on mu_B; g stays far below 100)."""
     ch, fr = m.path.channel, m.path.friction
-    ref = Stepper(ch, Friction(fr.mu_wall, 1e12), control="force")
+    ref = Stepper(ch, Friction(fr.mu_wall, 100.0), control="force")
     s = ref.adopt(StepperState(m.path.results[-1]))
     F = m.F_max
     while abs(F) < factor * abs(m.F_max):
@@ -181,3 +191,35 @@ def test_slip_point_under_tension_is_verified(psi, eta, mu_l, mu_B):
     assert all(r.success for r in m.path.results)
     r = m.path.results[-1]
     assert r.verification.margins["clamp_cone"] == pytest.approx(0.0, abs=1e-8)
+
+
+def test_pull_shorter_than_the_taut_string_has_no_equilibrium():
+    """psi = 90 deg, eta = 0.5, mu_B = 1.5: B holds at every tension (|P_B|/|Q_B| = cot(psi/2) = 1
+    < mu_B), and the rod is never shorter than the chord AB, so Delta_l > 2 r sin(psi/2) - psi r
+    = -0.11744 (r = (1+eta)/2). An input asking for Delta_l = -0.13 has no equilibrium: the error
+    says so (kind 'no_equilibrium') and keeps the verified path up to Delta_l_A = -0.1."""
+    ch = CircularChannel.from_degrees(90.0, 0.5)
+    r0 = 0.75
+    floor = 2 * r0 * math.sin(ch.psi / 2) - ch.psi * r0
+    with pytest.raises(StepperError) as exc:
+        displacement_history(ch, Friction(0.5, 1.5), [0.0, -0.05, -0.1, -0.13])
+    e = exc.value
+    assert e.kind == "no_equilibrium"
+    assert f"Delta_l > {floor:.6g}" in str(e) and "no equilibrium exists" in str(e)
+    assert e.state.result.success and e.state.result["dl_A"] == -0.1
+    assert all(r.success for r in e.results)
+
+
+@pytest.mark.slow
+def test_slip_at_a_very_large_tension_is_reached():
+    """From the exploration (seed 7, case 14): psi = 95.16 deg, eta = 0.816, mu_l = 0.647,
+    mu_B = 1.986, just below the limit cot(alpha) = 2.0466: B slips near F_A = -12885. Reaching
+    it needs finer RK4 substeps once the intervals are at their finest (the grid stopped at
+    |F_A| = 4844 before), and the slip point must verify with the clamp cone judged relative to
+    the clamp load (|P_B| = 8022 there; the cone's absolute error is ~1e-6 of it)."""
+    ch = CircularChannel.from_degrees(95.15690134576367, 0.8156714095869908)
+    m = max_insertion(ch, Friction(0.6471288545276688, 1.9861918789332682), direction="pull")
+    assert m.outcome == "slips"
+    assert m.F_max == pytest.approx(-12885.0, rel=1e-3)
+    assert clamp_ratio(m.path.results[-1]) == pytest.approx(1.9861918789332682, rel=1e-8)
+    assert all(r.success for r in m.path.results)
