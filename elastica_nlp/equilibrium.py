@@ -483,6 +483,9 @@ def solve_equilibrium(
     v["dl"] = v["dl_A"] - v["dl_B"]
     if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
         wall_mode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
+    if clamp_mode is not ClampMode.STICK and friction.mu_clamp == 0.0:
+        # frictionless clamp: both slip modes are one problem (P_B = 0); label by the motion
+        clamp_mode = ClampMode.SLIP_OUT if v["b_p"] - v["b_m"] >= 0 else ClampMode.SLIP_IN
     if pattern.contact is not Contact.NONE and pattern.contact is Contact.POINT:
         v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
 

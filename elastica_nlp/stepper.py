@@ -682,9 +682,11 @@ class Stepper:
                     cm = ClampMode.SLIP_OUT
                 elif e["clamp_in"] < 0:
                     cm = ClampMode.SLIP_IN
-            elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (
-                v["dl_B"] - v0["dl_B"]
-            ) < 0.5 * abs(d):
+            elif (
+                r.clamp_mode is not ClampMode.STICK
+                and self.friction.mu_clamp > 0  # a frictionless clamp holds no axial load
+                and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0.5 * abs(d)
+            ):
                 # the output no longer follows the input (rigid-body rate 1): B sticks again
                 cm = ClampMode.STICK
             if (wm, cm) == (r.wall_mode, r.clamp_mode):

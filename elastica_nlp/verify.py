@@ -368,7 +368,8 @@ def verify(
     else:
         sgn = clamp_mode.sign
         r["clamp_slip_law"] = abs(P_B - sgn * friction.mu_clamp * abs(Q_B))
-        if sgn * ddlB < -tol:
+        # a frictionless clamp (mu_B = 0) has no friction force to oppose: either direction holds
+        if friction.mu_clamp > 0 and sgn * ddlB < -tol:
             ver.violations.append(f"clamp B slips against its friction force (Delta(Delta_l_B) = {ddlB:.3g})")
 
     if pattern.contact is not Contact.NONE:

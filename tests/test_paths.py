@@ -325,3 +325,16 @@ def test_fold_cycle_closes_and_agrees_with_max_insertion(fold_reference):
     last = p.results[-1]
     assert last["F_A"] == 0.0 and abs(last["dl"]) < 1e-8
     assert all(r.success for r in p.results)
+
+
+def test_frictionless_clamp_output_follows_input():
+    """Liu & Chen, Section 2: with mu_B = 0 the elastica stays circular and the length let out at
+    B equals the length fed in at A, Delta_l_B = Delta_l_A, through the reversals of a sinusoid
+    too (before, the first reversal stopped with 'B slips against its friction force')."""
+    p = sinusoid(PSI150, Friction(0.5, 0.0), amplitude=0.3, cycles=1, steps_per_quarter=3)
+    for r in p.results:
+        assert r.success
+        assert r["dl_B"] == pytest.approx(r["dl_A"], abs=1e-9)
+        assert abs(r["F_A"]) < 1e-8
+        assert r.pattern.contact.value == "none"
+    assert {r.clamp_mode.value for r in p.results} >= {"slip+", "slip-"}
