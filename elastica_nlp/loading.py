@@ -87,14 +87,16 @@ def _status(samples: list[RatioSample], mu_B: float, tension: bool, channel: Cir
     )
     if tension:
         lim = tension_limit(channel)
-        side = "below" if mu_B < lim.ratio else "above"
+        text += f"; under tension it tends to cot(alpha) = {lim.ratio:.6g} ({lim.route}), " + (
+            "mu_B is below it (so B slips at a larger force)"
+            if mu_B < lim.ratio
+            else "mu_B is above it (B holds at every force once the path is shown to follow that "
+            "limit: not yet, short of the asymptotic regime or within the margin)"
+        )
+    else:
         text += (
-            f"; under tension it tends to cot(alpha) = {lim.ratio:.6g} ({lim.route}), mu_B is {side} it"
-            + (
-                " (so B slips at a larger force)"
-                if side == "below"
-                else " (not yet decided within the margin)"
-            )
+            "; under compression it has no finite limit (it runs into a pole where Q_B reverses), "
+            "so B slips at a larger force"
         )
     return text
 
@@ -222,12 +224,23 @@ def _through_fold(
     sense = math.copysign(1.0, target - F0)
 
     def give_up(why: str, at: StepperState, trail: list[StepResult], tev: list[Event]) -> StepperError:
+        folds = [e for e in tev if e.kind == "fold"]
+        if folds:
+            v = folds[0].result.values
+            why += (
+                f"; the force-controlled path has a limit point (fold) at F_A = {v['F_A']:.10g}, "
+                f"Delta_l = {v['dl']:.6g}, where the rod snaps through, and its branch, followed in "
+                "displacement control, regains neither that force nor a slip of B before it ends: "
+                "where the snap-through lands is not modelled"
+            )
+        # a path ordered in Delta_l_A, the fold point in its place
+        trail_events = sorted(tev, key=lambda e: next((i for i, r in enumerate(trail) if r is e.result), 0))
         return StepperError(
             f"{failure}; followed in displacement control from F_A = {F0:.10g}: {why}",
             at,
             results + trail[1:],
-            events + tev,
-            kind="fold" if any(e.kind == "fold" for e in tev) else failure.kind,
+            events + trail_events,
+            kind="fold" if folds else failure.kind,
         )
 
     try:
