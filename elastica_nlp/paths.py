@@ -430,7 +430,7 @@ def _beyond_taut_string(
     of |P_B|/|Q_B| under tension, B does not slip at any force either: no equilibrium exists and
     the error's kind becomes "no_equilibrium"."""
     r = exc.state.result
-    if r.clamp_mode is not ClampMode.STICK or r.values["F_A"] > 0:
+    if r.clamp_mode is not ClampMode.STICK:
         return
     lim = tension_limit(channel)
     wanted = target - r.values["dl_B"]

@@ -20,6 +20,7 @@ from elastica_nlp import (
     StepperState,
     displacement_history,
     max_insertion,
+    sinusoid,
 )
 from elastica_nlp.clamp_limit import tension_limit
 from elastica_nlp.loading import clamp_ratio
@@ -223,3 +224,21 @@ def test_slip_at_a_very_large_tension_is_reached():
     assert m.F_max == pytest.approx(-12885.0, rel=1e-3)
     assert clamp_ratio(m.path.results[-1]) == pytest.approx(1.9861918789332682, rel=1e-8)
     assert all(r.success for r in m.path.results)
+
+
+def test_retraction_after_an_exit_shorter_than_the_taut_string_has_no_equilibrium():
+    """Hypothesis found it: psi = 90 deg, eta = 0.5, mu_l = 0, mu_B = 2, sinusoid of amplitude 0.5.
+    Pushed to 0.5, B lets 0.25 out; retracting the input to 0 would need Delta_l = -0.25 below
+    the taut-string bound -0.11744 while B (mu_B = 2 > cot(psi/2) = 1) holds at every tension:
+    no equilibrium, said from a state still in compression."""
+    with pytest.raises(StepperError) as exc:
+        sinusoid(
+            CircularChannel.from_degrees(90.0, 0.5),
+            Friction(0.0, 2.0),
+            amplitude=0.5,
+            cycles=1,
+            steps_per_quarter=3,
+        )
+    e = exc.value
+    assert e.kind == "no_equilibrium" and "no equilibrium exists" in str(e)
+    assert e.state.result["F_A"] > 0 and e.state.result.clamp_mode.value == "stick"

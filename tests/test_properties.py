@@ -29,7 +29,7 @@ import math
 import os
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from elastica_nlp import CircularChannel, Friction, StepperError, max_insertion, sinusoid
@@ -37,7 +37,7 @@ from elastica_nlp.clamp_limit import tension_limit
 from elastica_nlp.loading import clamp_ratio
 
 settings.register_profile(
-    "ci", max_examples=8, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+    "ci", max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.register_profile(
     "long", max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow]
@@ -96,6 +96,9 @@ def assert_documented(exc: StepperError, channel: CircularChannel, friction: Fri
 
 @pytest.mark.slow
 @given(psi_deg, eta, mu_l, mu_B, amplitude)
+@example(150.0, 0.8, 0.5, 1.0, 0.3)  # Fig. 7
+@example(150.0, 0.8, 0.5, 0.0, 0.3)  # frictionless clamp through reversals
+@example(90.0, 0.5, 0.0, 2.0, 0.5)  # retraction shorter than the taut string: no equilibrium
 def test_sinusoid_anywhere_is_verified(psi, e, ml, mb, amp):
     ch = CircularChannel.from_degrees(psi, e)
     fr = Friction(ml, mb)
@@ -119,6 +122,10 @@ def test_sinusoid_anywhere_is_verified(psi, e, ml, mb, amp):
 
 @pytest.mark.slow
 @given(psi_deg, eta, mu_l, mu_B, direction)
+@example(150.0, 0.7, 0.5, 1.0, "pull")  # slips beyond the old ceiling |F_A| = 50
+@example(90.0, 0.5, 0.5, 1.5, "push")  # a fold of the force-controlled path
+@example(90.0, 0.5, 0.0, 2.0, "pull")  # the chord clears the inner wall: B holds
+@example(150.0, 0.8, 0.0, 2.0, "push")  # compression: slips
 def test_max_insertion_anywhere(psi, e, ml, mb, d):
     """Delta_l_max, "B slips at once" or "B holds at every force", each where the mechanics says:
     B slips at once iff mu_B < cot(psi/2) (the free rod's P_B/Q_B); B can hold at every force
@@ -140,7 +147,8 @@ def test_max_insertion_anywhere(psi, e, ml, mb, d):
     if m.outcome == "holds":
         assert d == "pull" and mb > tension_limit(ch).ratio
         assert m.dl_max is None
-        assert all(clamp_ratio(r) < mb for r in m.path.results)
+        # (the unloaded start has P_B, Q_B at round-off: no ratio)
+        assert all(clamp_ratio(r) < mb for r in m.path.results if r["F_A"] != 0.0)
     elif m.outcome == "slips":
         assert m.dl_max > 0 and m.contact_at_protrusion in ("point", "line", "none")
         assert math.copysign(1.0, m.F_max) == (1.0 if d == "push" else -1.0)

@@ -99,3 +99,19 @@ def test_benchmark(tmp_path, capsys) -> None:
     assert s["states"] == 2
     assert s["nlp_warm_s"]["median"] > 0 and s["shooting_s"]["median"] > 0
     assert "ratio of medians" in out
+
+
+def test_explore_parameter_space(tmp_path, capsys) -> None:
+    """One case (seed 7: psi = 117.5 deg, mu_B = 0.145 below cot(psi/2) = 0.607): three runs,
+    counted by outcome, with the maximal-insertion outcome and its reason in every row."""
+    main = script_main("explore_parameter_space")
+    rc = main(["--cases", "1", "--seed", "7", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(tmp_path, "explore.json")
+    d = json.loads((tmp_path / "explore.json").read_text())
+    assert d["summary"]["runs"] == 3 and d["summary"]["verified"] == 3
+    assert [r["run"] for r in d["rows"]] == ["sinusoid", "push", "pull"]
+    for r in d["rows"][1:]:
+        assert r["result"] == "slips_at_once" and "cot(psi/2)" in r["reason"]
+    assert "3 runs: 3 verified" in out
