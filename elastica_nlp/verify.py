@@ -139,7 +139,8 @@ def reintegrate(
         zC = run(z0, 0.0, v["s_C"], n)
         at_C = zC
         thC = zC[0]
-        _, n = _segment_forces(channel, pattern, v, thC)
+        _, n2 = _segment_forces(channel, pattern, v, thC)
+        n = n2 if n2 is not None else n
         if pattern.contact is Contact.POINT:
             z = run(zC, v["s_C"], v["s_B"], n)
         else:
@@ -182,7 +183,7 @@ def _node_chain(
     forces = _segment_forces(channel, pattern, v, thC)
     svals: list[np.ndarray] = []
     pieces: list[np.ndarray] = []
-    sols = []
+    sols: list = []
     defect = 0.0
     for k, (s_nodes, X) in enumerate(segs):
         if k == 1 and pattern.contact is Contact.LINE:
@@ -194,7 +195,11 @@ def _node_chain(
                 pieces.append(arc)
                 sols.append((s_C, s_D, None, None))
         n = forces[k]
-        d, sol = _intervals(s_nodes, X, n)  # type: ignore[arg-type]
+        if n is None:  # a contact pattern always has the force beyond C
+            return _Chain(
+                Shape(*(np.array([np.nan]) for _ in range(5))), X[:, -1], forces[0], None, []
+            ), math.inf
+        d, sol = _intervals(s_nodes, X, n)
         defect = max(defect, d)
         if sol is None:
             return _Chain(Shape(*(np.array([np.nan]) for _ in range(5))), X[:, -1], n, None, []), math.inf
@@ -208,7 +213,7 @@ def _node_chain(
     ch = _Chain(
         Shape(np.concatenate(svals), *np.concatenate(pieces, axis=1)),
         segs[-1][1][:, -1],
-        forces[len(segs) - 1],  # type: ignore[arg-type]
+        n,  # the force on the last segment, at B
         segs[0][1][:, -1] if pattern.contact is not Contact.NONE else None,
         sols,
     )
