@@ -443,12 +443,16 @@ def solve_equilibrium(
     def finish(x, lam_x, lam_g, ok, status, pp, wmode):
         v = prob.evaluate(x, pp)
         v["dl"] = v["dl_A"] - v["dl_B"]
+        cmode = clamp_mode
         if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
             wmode = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
+        if cmode is not ClampMode.STICK and friction.mu_clamp == 0.0:
+            # frictionless clamp: both slip modes are one problem (P_B = 0); label by the motion
+            cmode = ClampMode.SLIP_OUT if v["b_p"] - v["b_m"] >= 0 else ClampMode.SLIP_IN
         if pattern.contact is Contact.POINT:
             v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
         return _assemble(
-            prob, channel, friction, control, value, wmode, clamp_mode, reference, v, x, lam_x, lam_g, ok,
+            prob, channel, friction, control, value, wmode, cmode, reference, v, x, lam_x, lam_g, ok,
             status, solves, opts,
         )  # fmt: skip
 

@@ -23,7 +23,7 @@ from ._validate import check_count, check_enum, check_instance, check_optional, 
 from .channels import Channel
 from .checkpoint import Journal
 from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
-from .inputs import MAX_NODES, Discretisation, Friction, SolverOptions, Wall, check_finite
+from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction, SolverOptions, Wall, check_finite
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .state import CONVERGED
 
@@ -100,7 +100,9 @@ class StepperError(RuntimeError):
         self.state = state
         self.results = results
         self.events = events
-        #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter"
+        #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter",
+        #: "force_limit" (the user's force cap reached undecided), "no_equilibrium" (an input the
+        #: rod cannot reach, e.g. pulled shorter than the taut string with B holding)
         self.kind = kind
 
 
@@ -179,6 +181,8 @@ class Stepper:
         self._solves = 0
         #: the grid is refined at most to four times the requested nodes (and never past MAX_NODES)
         self.max_nodes = min(4 * self.disc.nodes, MAX_NODES)
+        #: then the RK4 substeps per interval are refined, up to four times the requested ones
+        self.max_substeps = min(4 * self.disc.substeps, MAX_SUBSTEPS)
         self.probe = 1e-6
 
     # -- state -------------------------------------------------------------------------
@@ -228,16 +232,65 @@ class Stepper:
         return StepperState(r)
 
     def _adopt_grid(self, disc: Discretisation) -> None:
-        """Continue on ``disc``: the requested grid or a refinement of it."""
-        n, n0 = disc.nodes, self.requested_disc.nodes
-        reachable = n0 <= n <= self.max_nodes and n % n0 == 0 and ((n // n0) & (n // n0 - 1)) == 0
-        if disc.substeps != self.requested_disc.substeps or not reachable:
+        """Continue on ``disc``: the requested grid or a refinement of it (nodes, then substeps,
+        doubled as :meth:`_finer` does)."""
+
+        def reached(k: int, k0: int, kmax: int) -> bool:
+            return k0 <= k <= kmax and k % k0 == 0 and ((k // k0) & (k // k0 - 1)) == 0
+
+        n0, s0 = self.requested_disc.nodes, self.requested_disc.substeps
+        ok = reached(disc.nodes, n0, self.max_nodes) and reached(disc.substeps, s0, self.max_substeps)
+        if ok and disc.substeps != s0:
+            ok = disc.nodes == self.max_nodes  # the substeps are refined only at the finest intervals
+        if not ok:
             raise ValueError(
                 f"state was computed on a {disc.nodes} x {disc.substeps} grid, which this stepper "
-                f"({n0} x {self.requested_disc.substeps}, refined up to {self.max_nodes} nodes) "
+                f"({n0} x {s0}, refined up to {self.max_nodes} nodes, then {self.max_substeps} substeps) "
                 "does not reach: use the discretisation of the run that saved it"
             )
         self.disc = disc
+
+    def adopt(self, state: StepperState) -> StepperState:
+        """The equilibrium of ``state`` as a state of this stepper (its control and input).
+
+        A state reached under force control continues under displacement control (input
+        Delta_l_A) or the other way round: the same pattern, friction modes and references are
+        re-solved at the state's own Delta_l_A or F_A, warm-started from it, and verified.
+        The finer of the two discretisations is kept.
+        """
+        r = state.result
+        if r.control is self.control:
+            return state
+        if self.control is Control.FORCE and r.clamp_mode is not ClampMode.STICK:
+            raise StepperError(
+                f"a state with B slipping ({r.label}) has no force-controlled equilibrium", state, [], []
+            )
+        if r.discretisation.nodes > self.disc.nodes:
+            self.disc = r.discretisation
+            self.max_nodes = max(self.max_nodes, self.disc.nodes)
+        u = r.values["F_A"] if self.control is Control.FORCE else r.values["dl_A"]
+        new = self.on_branch(state, u)
+        return StepperState(new)
+
+    def on_branch(self, state: StepperState, u: float) -> StepResult:
+        """The verified equilibrium at input ``u`` on the branch of ``state`` (same pattern and
+        friction modes, no transition handling); :class:`StepperError` if there is none nearby."""
+        u = check_finite("input", u)
+        self._solves = 0
+        try:
+            r = self._branch(state, u)
+        except _BudgetExhausted:
+            r = None
+        if r is None or not (r.success and r.status in _CONVERGED):
+            raise StepperError(
+                f"no verified '{state.result.label}' equilibrium at input {u:.10g} "
+                f"({'budget exhausted' if r is None else r.message})",
+                state,
+                [],
+                [],
+                kind="no_convergence",
+            )
+        return r
 
     # -- one solve -----------------------------------------------------------------------
     def _solve(self, pattern, wall_mode, clamp_mode, u, reference, guess) -> StepResult:
@@ -269,18 +322,27 @@ class Stepper:
             r.status in _CONVERGED
             and not r.verification.accurate
             and refinements < self.max_refinements
-            and 2 * self.disc.nodes <= self.max_nodes
+            and (finer := self._finer()) is not None
             and all(p.startswith("residual") for p in r.verification.problems)
             # a grid effect is a residual near the tolerance, not a wrong solution
             and r.verification.max_residual < 1e3 * self.opts.verify_tol
         ):
             refinements += 1
-            finer = Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
             r2 = run(finer, r.to_guess())
             if not r2.verification.accurate:
                 break
             self.disc, r = finer, r2
         return r
+
+    def _finer(self) -> Discretisation | None:
+        """The next finer grid: twice the intervals up to ``max_nodes``, then twice the RK4
+        substeps up to ``max_substeps`` (the boundary layers of width |F_A|^(-1/2) under large
+        tension need a finer integrator, not more unknowns), or None."""
+        if self.disc.nodes < self.max_nodes:
+            return Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
+        if self.disc.substeps < self.max_substeps:
+            return Discretisation(nodes=self.disc.nodes, substeps=2 * self.disc.substeps)
+        return None
 
     def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:
         """Solution at input ``u`` on the branch of ``cur`` (same pattern and modes)."""
@@ -540,6 +602,7 @@ class Stepper:
             if any(val < -thresh for val in em.values()):
                 u_end, e_end = um, em
         cands = crossings(u_end, e_end)
+        cands += self._shear_reversal(cur, trial, u0, u1, at, crossings)
         # the earliest crossing must leave every other event function admissible where it is;
         # one that is negative there crossed earlier still
         for _ in range(6):
@@ -578,6 +641,31 @@ class Stepper:
             return None
         us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
         return name, us, r
+
+    def _shear_reversal(self, cur, trial, u0, u1, at, crossings) -> list:
+        """Clamp slips hidden by a sign change of Q_B within the step.
+
+        The clamp holds while |P_B| <= mu_B |Q_B|. Where Q_B changes sign with the axial load
+        P_B not zero (under large compression the clamp ratio |P_B|/|Q_B| has a pole there),
+        the clamp cannot hold at all: it slipped before, at the first root of the clamp test
+        between the start of the step and the zero of Q_B. The test, with |Q_B|, may be positive
+        again at both ends of the step, so it is searched up to that zero. Where the whole clamp
+        load passes through zero (P_B and Q_B together, e.g. the free rod reversing from
+        compression to tension) B holds throughout and nothing is returned.
+        """
+        if cur.result.clamp_mode is not ClampMode.STICK:
+            return []
+        q0, q1 = cur.result.values["Q_B"], trial.values["Q_B"]
+        load = max(abs(cur.result.values["P_B"]) + abs(q0), abs(trial.values["P_B"]) + abs(q1))
+        if not (q0 * q1 < 0 and min(abs(q0), abs(q1)) > 1e-9 * load):
+            return []
+        u_q = brentq(lambda u: at(u).values["Q_B"], u0, u1, xtol=self.event_xtol, rtol=1e-15)
+        r_q = at(u_q)
+        if abs(r_q.values["P_B"]) <= 1e-6 * load:
+            return []
+        e_q = self._events(r_q)
+        # at the zero of Q_B the test is -|P_B|/|P_B| + 1e-10 < 0 for the direction of P_B
+        return crossings(u_q, e_q, {k for k in ("clamp_out", "clamp_in") if e_q.get(k, 1.0) < 0})
 
     # -- transitions ---------------------------------------------------------------------
     def _transition(self, cur, kind, u, at: StepResult, target, results, events) -> tuple[StepResult, bool]:
@@ -633,6 +721,15 @@ class Stepper:
             wm = WallMode.ROLL
         elif kind in ("clamp_out", "clamp_in"):
             if self.control is Control.FORCE:
+                if not at.success:
+                    # the located slip point is the answer (Delta_l_max): never returned unverified
+                    raise StepperError(
+                        f"clamp B slips at input {u:.10g}, but that equilibrium does not verify: "
+                        + at.message,
+                        cur,
+                        results,
+                        events,
+                    )
                 return at, True
             cm = ClampMode.SLIP_OUT if kind == "clamp_out" else ClampMode.SLIP_IN
         elif kind == "clamp_stick":
@@ -699,9 +796,11 @@ class Stepper:
                     cm = ClampMode.SLIP_OUT
                 elif e["clamp_in"] < 0:
                     cm = ClampMode.SLIP_IN
-            elif r.clamp_mode is not ClampMode.STICK and r.clamp_mode.sign * (
-                v["dl_B"] - v0["dl_B"]
-            ) < 0.5 * abs(d):
+            elif (
+                r.clamp_mode is not ClampMode.STICK
+                and self.friction.mu_clamp > 0  # a frictionless clamp holds no axial load
+                and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0.5 * abs(d)
+            ):
                 # the output no longer follows the input (rigid-body rate 1): B sticks again
                 cm = ClampMode.STICK
             if (wm, cm) == (r.wall_mode, r.clamp_mode):

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import inspect
 import json
-import math
 import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -71,7 +70,7 @@ def _run_case(case: dict) -> dict:
         dl_max=m.dl_max,
         F_max=m.F_max,
         contact=m.contact_at_protrusion,
-        threshold_mu_clamp=1.0 / math.tan(ch.psi / 2),
+        threshold_mu_clamp=ch.clamp_threshold,
     )
     return row
 

@@ -304,7 +304,9 @@ def verify(
     ddlB = v["dl_B"] - dl_B_ref
     if clamp_mode is ClampMode.STICK:
         r["clamp_stick"] = abs(ddlB)
-        if cone_B < -tol:
+        # the clamp forces are verified to tol relative to their size above 1, so is the cone
+        # (at a located slip of B the cone is at equality: |F_A| ~ 1e4 gives |P_B| ~ 1e4)
+        if cone_B < -tol * max(1.0, abs(P_B) + abs(Q_B)):
             ver.violations.append(
                 f"clamp B cannot hold: |P_B| = {abs(P_B):.6g} > "
                 f"mu_B |Q_B| = {friction.mu_clamp * abs(Q_B):.6g}"
@@ -312,7 +314,8 @@ def verify(
     else:
         sgn = clamp_mode.sign
         r["clamp_slip_law"] = abs(P_B - sgn * friction.mu_clamp * abs(Q_B))
-        if sgn * ddlB < -tol:
+        # a frictionless clamp (mu_B = 0) has no friction force to oppose: either direction holds
+        if friction.mu_clamp > 0 and sgn * ddlB < -tol:
             ver.violations.append(f"clamp B slips against its friction force (Delta(Delta_l_B) = {ddlB:.3g})")
 
     if pattern.contact is not Contact.NONE:

@@ -308,10 +308,10 @@ def test_a_failed_run_is_marked_and_does_not_block_the_next(tmp_path, capsys):
     info = checkpoint_info(ck)
     assert info["failed"] and not info["complete"] and info["operations"] >= 2
     last = json.loads(ck.read_text().splitlines()[-1])
-    assert last["record"] == "failed" and last["error"] == "StepperError" and "still holds" in last["message"]
+    assert last["record"] == "failed" and last["error"] == "StepperError" and "force cap" in last["message"]
     assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "-q"]) == 1  # not refused
     assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "--resume", "-q"]) == 1
-    assert "still holds" in capsys.readouterr().err.strip().splitlines()[-1]
+    assert "force cap" in capsys.readouterr().err.strip().splitlines()[-1]
     # a degenerate input found when the stepper is made: nothing computed, nothing to protect
     out2 = tmp_path / "out2"
     assert (
