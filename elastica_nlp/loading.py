@@ -96,7 +96,7 @@ def _status(samples: list[RatioSample], mu_B: float, tension: bool, channel: Cir
     else:
         text += (
             "; under compression it has no finite limit (it runs into a pole where Q_B reverses), "
-            "so B slips at a larger force"
+            "so B slips at a larger force if the path can be continued"
         )
     return text
 

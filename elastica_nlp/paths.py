@@ -436,6 +436,13 @@ def _beyond_taut_string(
     wanted = target - r.values["dl_B"]
     floor = lim.dl_limit(channel)
     if wanted > floor:
+        if r.values["F_A"] < 0 and wanted < r.values["dl"]:
+            # reachable, but the force grows without bound as Delta_l approaches the bound
+            exc.args = (
+                f"{exc}; this input asks for Delta_l = {wanted:.6g}, {wanted - floor:.3g} above the "
+                f"taut-string bound {floor:.6g} that the rod (B stuck) approaches only as |F_A| -> oo "
+                f"(|F_A| = {-r.values['F_A']:.4g} at the last equilibrium)",
+            )
         return
     holds = friction.mu_clamp > lim.ratio
     exc.args = (
