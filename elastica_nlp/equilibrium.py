@@ -28,6 +28,8 @@ from .verify import Shape, Verification, verify
 __all__ = ["Reference", "Guess", "StepResult", "EquilibriumError", "solve_equilibrium", "arc_guess"]
 
 _INF = math.inf
+#: Ipopt iterations of the fallback after a failed Newton solve from a primal-dual warm start
+WARM_FALLBACK_ITER = 30
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,28 @@ class StepResult:
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]
+
+    def predicted(self, du: float) -> tuple[dict[str, float], list[tuple[np.ndarray, np.ndarray]]] | None:
+        """The branch's first-order prediction at input ``value + du``: (values, free-segment nodes
+        as (s, states)) from x + du dx/du, without a solve (None without a Newton tangent).
+
+        A screening of the event functions along the step (their slopes, a dip between the ends);
+        never an equilibrium that is returned.
+        """
+        if self._tangent is None or self._x is None:
+            return None
+        prob = get_problem(self.pattern, self.discretisation, self.channel)
+        x = self._x + du * self._tangent
+        p = _parameters(prob, self.channel, self.friction, self.reference, self.values.get("Q_B", 1.0))
+        v = prob.evaluate(x, p)
+        v["dl"] = v["dl_A"] - v["dl_B"]
+        if self.pattern.contact is Contact.POINT:
+            v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
+        blocks = prob.unpack(x)
+        spans = self.pattern.spans(v)
+        N = self.discretisation.nodes
+        nodes = [(np.linspace(a, b, N + 1), blocks[f"X{k + 1}"]) for k, (a, b) in enumerate(spans)]
+        return v, nodes
 
     @property
     def label(self) -> str:
@@ -313,6 +337,7 @@ def solve_equilibrium(
     discretisation: Discretisation | None = None,
     options: SolverOptions | None = None,
     raise_on_failure: bool = True,
+    fallback: bool = True,
 ) -> StepResult:
     """Solve for one quasi-static equilibrium of the constrained elastica.
 
@@ -338,6 +363,9 @@ def solve_equilibrium(
     raise_on_failure : bool
         Raise :class:`EquilibriumError` (default) when no verified equilibrium is found;
         with False the failed state is returned with ``success=False``.
+    fallback : bool
+        With the friction modes fixed, Ipopt solves when Newton fails (default); False returns the
+        failed Newton state instead (a cheap first attempt, e.g. of a trial step).
     """
     channel, friction = check_inputs(channel, friction)
     check_instance("pattern", pattern, Pattern, "e.g. Pattern.free(), Pattern.point('outer')")
@@ -403,15 +431,13 @@ def solve_equilibrium(
 
     solves: list[tuple[str, int, str]] = []
 
-    def run(x0, lam_x0, lam_g0, wmode, cmode, tau, phase):
+    def run(x0, lam_x0, lam_g0, wmode, cmode, tau, phase, max_iter=opts.max_iter):
         lbx, ubx = _bounds(prob, channel, friction, control, value, wmode, cmode)
         x0 = np.clip(x0, lbx, ubx)
         pp = p.copy()
         pp[i_tau] = tau
         use_warm = lam_x0 is not None
-        solver = prob.solver(
-            warm=use_warm, tol=opts.tol, max_iter=opts.max_iter, print_level=opts.print_level
-        )
+        solver = prob.solver(warm=use_warm, tol=opts.tol, max_iter=max_iter, print_level=opts.print_level)
         args = dict(x0=x0, p=pp, lbx=lbx, ubx=ubx, lbg=prob.lbg, ubg=prob.ubg)
         if use_warm:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
@@ -472,8 +498,18 @@ def solve_equilibrium(
                 # a root the independent verification does not confirm is not used: Ipopt decides
                 solves[-1] = ("newton", nres.iterations, "Newton_Unverified")
                 res = None
+    if res is None and not fallback and newton is not None:
+        res = finish(nres.x, np.zeros(prob.nx), np.zeros(prob.lbg.size), False, "Newton_Failed", p, wall_mode)
     if res is None:
-        sol, ok, status, pp = run(x0, lam_x0, lam_g0, wall_mode, clamp_mode, 1e6, "polish")
+        # after a failed Newton from a warm start there is rarely a root nearby: the fallback gets
+        # fewer iterations (a converging warm Ipopt solve here takes 1-10; the stepper shortens the
+        # step next), a cold start the full budget
+        cap = (
+            min(opts.max_iter, WARM_FALLBACK_ITER)
+            if newton is not None and lam_x0 is not None
+            else opts.max_iter
+        )
+        sol, ok, status, pp = run(x0, lam_x0, lam_g0, wall_mode, clamp_mode, 1e6, "polish", cap)
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         res = finish(np.asarray(sol["x"]).ravel(), *lam, ok, status, pp, wall_mode)
     if not res.success and raise_on_failure:
@@ -483,6 +519,20 @@ def solve_equilibrium(
             res,
         )
     return res
+
+
+def _parameters(prob, channel, friction, reference, q_b: float, tau: float = 1e6) -> np.ndarray:
+    """The NLP parameter vector of a solve (the polish's tau; sgnQB the sign of ``q_b``)."""
+    pv = {
+        "mu_l": friction.mu_wall,
+        "mu_B": friction.mu_clamp,
+        "S_ref": reference.slip,
+        "dlB_ref": reference.dl_B,
+        "tau": tau,
+        "sgnQB": math.copysign(1.0, q_b) if math.isfinite(q_b) and q_b != 0 else 1.0,
+    }
+    pv.update(zip(channel.parameter_names, channel.parameters(), strict=True))
+    return np.array([pv[k] for k in prob.parameter_names])
 
 
 def _newton(prob, channel, friction, control, value, wall_mode, clamp_mode, x0, p, i_tau, guess, opts):

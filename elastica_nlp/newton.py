@@ -65,19 +65,15 @@ class SquareSystem:
         xf = ca.MX.sym("xf", self.free.size)
         xk = ca.MX.sym("xk", self.fix.size)
         # x = P_f xf + P_k xk, as sparse selection matrices (the MX graph takes whole vectors)
-        nx = prob.nx
-        Pf = ca.DM(
-            ca.Sparsity.triplet(nx, self.free.size, self.free.tolist(), list(range(self.free.size))), 1.0
-        )
-        Pk = ca.DM(ca.Sparsity.triplet(nx, self.fix.size, self.fix.tolist(), list(range(self.fix.size))), 1.0)
-        full = ca.mtimes(Pf, xf) + ca.mtimes(Pk, xk)
+        full = ca.mtimes(_selection(prob.nx, self.free), xf) + ca.mtimes(_selection(prob.nx, self.fix), xk)
         fg = ca.Function("g_eq", [x, p], [g])
         r = fg(full, p)
         J = ca.jacobian(r, xf)
         Jk = ca.jacobian(r, xk)[:, self.input_col]
         self._res = ca.Function("newton_res", [xf, xk, p], [r])
-        self._sys = ca.Function("newton_sys", [xf, xk, p], [r, J])
-        self._dinput = ca.Function("newton_du", [xf, xk, p], [Jk])
+        # residual, Jacobian and d(residual)/d(input) in one call: the accepted Newton point's
+        # Jacobian serves the next iteration and, at the solution, the branch tangent
+        self._sys = ca.Function("newton_sys", [xf, xk, p], [r, J, Jk])
         self._linsol = ca.Linsol("newton_qr", "qr", J.sparsity())
         self._factored = False
 
@@ -102,7 +98,7 @@ class SquareSystem:
         xk = lbx[self.fix]
         xf = np.array(x0[self.free], dtype=float)
         scale = max(1.0, float(np.max(np.abs(xf))) if xf.size else 1.0)
-        r, J = self._sys(xf, xk, p)
+        r, J, du = self._sys(xf, xk, p)
         r = np.asarray(r).ravel()
         nr = float(np.max(np.abs(r))) if r.size else 0.0
         it = 0
@@ -119,24 +115,28 @@ class SquareSystem:
             if not np.all(np.isfinite(dx)):
                 msg = "non-finite Newton step"
                 break
+            # the full step, with its Jacobian; halved (residual only) until the residual decreases
+            trial = xf - dx
+            rt, Jt, dut = self._sys(trial, xk, p)
+            rt = np.asarray(rt).ravel()
+            nt = float(np.max(np.abs(rt)))
             alpha = 1.0
-            while True:
-                trial = xf - alpha * dx
-                rt = np.asarray(self._res(trial, xk, p)).ravel()
-                nt = float(np.max(np.abs(rt)))
-                if math.isfinite(nt) and nt <= (1.0 - 1e-4 * alpha) * nr:
-                    break
+            while not (math.isfinite(nt) and nt <= (1.0 - 1e-4 * alpha) * nr):
                 alpha *= 0.5
                 if alpha < 1e-6:
                     break
+                trial = xf - alpha * dx
+                rt = np.asarray(self._res(trial, xk, p)).ravel()
+                nt = float(np.max(np.abs(rt)))
             if alpha < 1e-6:
                 msg = f"line search failed at residual {nr:.3g}"
                 break
-            xf = trial
+            if alpha < 1.0:
+                rt, Jt, dut = self._sys(trial, xk, p)
+                rt = np.asarray(rt).ravel()
+                nt = float(np.max(np.abs(rt)))
+            xf, r, J, du, nr = trial, rt, Jt, dut, nt
             it += 1
-            r, J = self._sys(xf, xk, p)
-            r = np.asarray(r).ravel()
-            nr = float(np.max(np.abs(r)))
         x = np.array(x0, dtype=float)
         x[self.free] = xf
         x[self.fix] = xk
@@ -147,8 +147,7 @@ class SquareSystem:
         if converged:
             # d(free)/du = -J^-1 dr/du at the solution: the predictor of the next step on the branch
             try:
-                du = np.asarray(self._dinput(xf, xk, p)).ravel()
-                tf = -self._solve_linear(J, du)
+                tf = -self._solve_linear(J, np.asarray(du).ravel())
                 tangent = np.zeros_like(x)
                 tangent[self.free] = tf
                 tangent[self.fix[self.input_col]] = 1.0

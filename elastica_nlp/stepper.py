@@ -184,6 +184,8 @@ class Stepper:
         #: then the RK4 substeps per interval are refined, up to four times the requested ones
         self.max_substeps = min(4 * self.disc.substeps, MAX_SUBSTEPS)
         self.probe = 1e-6
+        #: solves without the Ipopt fallback (the cheap first pass of a trial step)
+        self._newton_only = False
 
     # -- state -------------------------------------------------------------------------
     def init(self, value: float = 0.0) -> StepperState:
@@ -308,6 +310,7 @@ class Stepper:
                 discretisation=disc,
                 options=self.opts,
                 raise_on_failure=False,
+                fallback=not self._newton_only,
             )
 
         self._solves += 1
@@ -352,7 +355,9 @@ class Stepper:
     # -- event functions ---------------------------------------------------------------
     def _events(self, r: StepResult) -> dict[str, float]:
         """Continuous event functions of ``r``'s branch; each is >= 0 while the branch holds."""
-        v, ver = r.values, r.verification
+        return self._events_of(r, r.values, r.verification)
+
+    def _events_of(self, r: StepResult, v: dict, ver) -> dict[str, float]:
         e = r.pattern.events(v, ver, r.wall_mode, self.friction.mu_wall, self.channel)
         if r.clamp_mode is ClampMode.STICK:
             # scaled by the clamp load so that the unloaded clamp (c+- = 0 at F = 0) is no event
@@ -365,6 +370,23 @@ class Stepper:
             e["clamp_out"] = (cap - v["P_B"]) / load + arm if load > 1e-9 else 1.0
             e["clamp_in"] = (cap + v["P_B"]) / load + arm if load > 1e-9 else 1.0
         return e
+
+    def _slopes(self, r: StepResult) -> dict[str, float]:
+        """d(event function)/d(input) along ``r``'s branch, from its Newton tangent: a central
+        difference of the first-order prediction x +- h dx/du (no solve; the clearances from the
+        predicted nodes). Empty when ``r`` has no tangent (an Ipopt solve). A screening: it guides the
+        event search, which then solves and verifies every point it uses."""
+        cache = r.__dict__.setdefault("_slopes_cache", {})
+        if "slopes" in cache:
+            return cache["slopes"]
+        h = 1e-6 * max(1.0, abs(r.value))
+        out: dict[str, float] = {}
+        pa, pb = r.predicted(h), r.predicted(-h)
+        if pa is not None and pb is not None:
+            ea, eb = (self._events_of(r, v, _NodeClearance(self.channel, nodes)) for v, nodes in (pa, pb))
+            out = {k: (ea[k] - eb[k]) / (2 * h) for k in ea if k in eb and math.isfinite(ea[k] - eb[k])}
+        cache["slopes"] = out
+        return out
 
     def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]:
         """Quantities whose sliding direction must persist: name -> (value key, sign)."""
@@ -508,6 +530,20 @@ class Stepper:
 
     def _trial(self, cur, target, results, events) -> tuple[StepResult, float]:
         u0 = cur.input
+        # First Newton alone from the branch predictor, down to an eighth of the step: a failed
+        # Newton solve costs a millisecond, an Ipopt fallback that finds nothing a quarter second
+        # (the step is then shortened anyway).
+        u1 = target
+        if self.opts.newton and cur.result._tangent is not None:
+            self._newton_only = True
+            try:
+                for _ in range(4):
+                    r = self._branch(cur, u1, cur.result)
+                    if r.verification.accurate and r.status in _CONVERGED:
+                        return r, u1
+                    u1 = u0 + 0.5 * (u1 - u0)
+            finally:
+                self._newton_only = False
         u1 = target
         tried = []
         for k in range(self.max_halvings + 1):
@@ -582,25 +618,22 @@ class Stepper:
                         continue
                 # a branch lost inside the bracket propagates (_BranchLost): the step is then
                 # retried shorter, never taken as the event location
-                us = brentq(
-                    lambda u, name=name: self._events(at(u))[name],
-                    lo,
-                    u_end,
-                    xtol=self.event_xtol,
-                    rtol=1e-15,
-                )
+                us = self._locate(name, lo, u_end, at)
                 found.append((us, name, at(us)))
             return found
 
         d = math.copysign(1.0, u1 - u0)
-        # an event function may dip below zero and come back within a long step: look at the
-        # midpoint too, and search the first half if something is negative there
+        # an event function may dip below zero and come back within a long step: the cubic through
+        # its values and slopes at both ends (Hermite) shows where; the branch is solved there and
+        # the first part searched if something is negative. Without slopes (an Ipopt solve at an
+        # end) the midpoint is probed instead.
         u_end, e_end = u1, e1
         if abs(u1 - u0) > 8 * self.probe:
-            um = u0 + 0.5 * (u1 - u0)
-            em = self._events(at(um))
-            if any(val < -thresh for val in em.values()):
-                u_end, e_end = um, em
+            um = self._dip(cur.result, trial, e0, e1, u0, u1, thresh)
+            if um is not None:
+                em = self._events(at(um))
+                if any(val < -thresh for val in em.values()):
+                    u_end, e_end = um, em
         cands = crossings(u_end, e_end)
         cands += self._shear_reversal(cur, trial, u0, u1, at, crossings)
         # the earliest crossing must leave every other event function admissible where it is;
@@ -641,6 +674,64 @@ class Stepper:
             return None
         us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
         return name, us, r
+
+    def _dip(self, r0: StepResult, r1: StepResult, e0: dict, e1: dict, u0: float, u1: float, thresh: float):
+        """Input inside (u0, u1) where an event function positive at both ends may be negative, or
+        None: the minimum of the cubic Hermite interpolant of its values and slopes (the midpoint
+        when slopes are missing)."""
+        s0, s1 = self._slopes(r0), self._slopes(r1)
+        du = u1 - u0
+        t = np.linspace(0.0, 1.0, 65)[1:-1]
+        h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+        best = None
+        for name, f1 in e1.items():
+            f0 = e0.get(name, math.nan)
+            if not (f0 > thresh and f1 > -thresh):
+                continue  # a sign change at the ends is found anyway; a start on the boundary too
+            if name not in s0 or name not in s1:
+                return u0 + 0.5 * du  # no slopes: probe the midpoint
+            H = h00 * f0 + h10 * du * s0[name] + h01 * f1 + h11 * du * s1[name]
+            k = int(np.argmin(H))
+            if H[k] < -thresh and (best is None or H[k] < best[0]):
+                best = (H[k], u0 + t[k] * du)
+        return None if best is None else best[1]
+
+    def _locate(self, name: str, lo: float, hi: float, at) -> float:
+        """Root of the event function ``name`` in the bracket [lo, hi] (>= 0 at lo, < 0 at hi).
+
+        Newton steps along the branch with the slope from each solve's tangent, kept inside the
+        bracket (a step leaving it is replaced by the secant of the bracket); converged when the
+        Newton correction is below ``event_xtol``. Brent's method on what is left of the bracket if
+        that takes more than a few solves or the slopes are missing."""
+
+        def f(u: float) -> float:
+            return self._events(at(u))[name]
+
+        a, b = lo, hi
+        fa, fb = f(a), f(b)
+        for _ in range(5):
+            if abs(b - a) <= self.event_xtol:
+                return b
+            # Newton from the end nearer the root, else the secant of the bracket
+            cand = None
+            for u, fu in sorted(((a, fa), (b, fb)), key=lambda c: abs(c[1])):
+                sl = self._slopes(at(u)).get(name)
+                if sl and math.isfinite(sl) and sl != 0:
+                    c = u - fu / sl
+                    if min(a, b) < c < max(a, b):
+                        cand = c
+                        break
+            if cand is None:
+                cand = a - fa * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            fc = f(cand)
+            sl = self._slopes(at(cand)).get(name)
+            if sl and math.isfinite(sl) and sl != 0 and abs(fc / sl) <= self.event_xtol:
+                return cand
+            if fc >= 0:
+                a, fa = cand, fc
+            else:
+                b, fb = cand, fc
+        return brentq(f, a, b, xtol=self.event_xtol, rtol=1e-15)
 
     def _shear_reversal(self, cur, trial, u0, u1, at, crossings) -> list:
         """Clamp slips hidden by a sign change of Q_B within the step.
@@ -810,6 +901,15 @@ class Stepper:
                 return r
             st = StepperState(nr)
         return st.result
+
+
+class _NodeClearance:
+    """Clearances of a predicted rod to both walls at its nodes (a screening for event slopes)."""
+
+    def __init__(self, channel: Channel, nodes: list) -> None:
+        X = np.concatenate([st for _s, st in nodes], axis=1)
+        self.clearance_outer = float(np.min(channel.clearance(X[1], X[2], Wall.OUTER)))
+        self.clearance_inner = float(np.min(channel.clearance(X[1], X[2], Wall.INNER)))
 
 
 class _BudgetExhausted(Exception):
