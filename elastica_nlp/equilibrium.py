@@ -9,9 +9,11 @@ exactly (the "polish"), warm-started. Every returned step is verified independen
 
 from __future__ import annotations
 
+import collections
 import math
 import signal
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -25,7 +27,21 @@ from .nlp import EquilibriumProblem, get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .verify import Shape, Verification, verify
 
-__all__ = ["Reference", "Guess", "StepResult", "EquilibriumError", "solve_equilibrium", "arc_guess"]
+__all__ = [
+    "Reference",
+    "Guess",
+    "StepResult",
+    "EquilibriumError",
+    "solve_equilibrium",
+    "arc_guess",
+    "PROFILE",
+]
+
+#: Diagnostics for benchmarks, in memory only (never in result files): over every
+#: :func:`solve_equilibrium` call of this process, "calls", "seconds" (the whole call),
+#: "verify_seconds" (the independent verification), "newton_solves"/"newton_iterations" and
+#: "ipopt_solves"/"ipopt_iterations". ``PROFILE.clear()`` starts a new count.
+PROFILE: collections.Counter = collections.Counter()
 
 _INF = math.inf
 #: Ipopt iterations of the fallback after a failed Newton solve from a primal-dual warm start
@@ -110,9 +126,31 @@ class StepResult:
     #: belongs to: the predictor of the next step on the same branch
     _tangent: np.ndarray | None = field(default=None, repr=False)
     _tangent_key: bytes | None = field(default=None, repr=False)
+    #: whether _tangent was taken with the Jacobian at this solution (see NewtonResult)
+    _tangent_exact: bool = field(default=True, repr=False)
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]
+
+    def _make_tangent_exact(self) -> bool:
+        """Replace an approximate Newton tangent by the one with the Jacobian at this solution (one
+        evaluation of the square system, no solve); False if there is no tangent."""
+        if self._tangent is None or self._x is None:
+            return False
+        if self._tangent_exact:
+            return True
+        prob = get_problem(self.pattern, self.discretisation, self.channel)
+        name = "F_A" if self.control is Control.FORCE else "dl_A"
+        sq = prob.__dict__.get("_square", {}).get((self._tangent_key, name))
+        if sq is None:
+            return False
+        p = _parameters(prob, self.channel, self.friction, self.reference, self.values.get("Q_B", 1.0))
+        t = sq.tangent(self._x, p)
+        if t is None:
+            return False
+        self._tangent, self._tangent_exact = t, True
+        self.__dict__.pop("_slopes_cache", None)
+        return True
 
     def predicted(self, du: float) -> tuple[dict[str, float], list[tuple[np.ndarray, np.ndarray]]] | None:
         """The branch's first-order prediction at input ``value + du``: (values, free-segment nodes
@@ -367,6 +405,7 @@ def solve_equilibrium(
         With the friction modes fixed, Ipopt solves when Newton fails (default); False returns the
         failed Newton state instead (a cheap first attempt, e.g. of a trial step).
     """
+    t_call = time.perf_counter()
     channel, friction = check_inputs(channel, friction)
     check_instance("pattern", pattern, Pattern, "e.g. Pattern.free(), Pattern.point('outer')")
     control = check_enum("control", control, Control)
@@ -494,6 +533,7 @@ def solve_equilibrium(
             res = finish(nres.x, *zeros, True, "Newton_Converged", pp, wall_mode)
             if res.verification.accurate:
                 res._tangent, res._tangent_key = nres.tangent, key
+                res._tangent_exact = nres.tangent_exact
             else:
                 # a root the independent verification does not confirm is not used: Ipopt decides
                 solves[-1] = ("newton", nres.iterations, "Newton_Unverified")
@@ -512,6 +552,12 @@ def solve_equilibrium(
         sol, ok, status, pp = run(x0, lam_x0, lam_g0, wall_mode, clamp_mode, 1e6, "polish", cap)
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         res = finish(np.asarray(sol["x"]).ravel(), *lam, ok, status, pp, wall_mode)
+    PROFILE["calls"] += 1
+    PROFILE["seconds"] += time.perf_counter() - t_call
+    for phase, iters, _ in solves:
+        kind = "newton" if phase == "newton" else "ipopt"
+        PROFILE[f"{kind}_solves"] += 1
+        PROFILE[f"{kind}_iterations"] += max(iters, 0)
     if not res.success and raise_on_failure:
         raise EquilibriumError(
             f"no verified equilibrium for {pattern.label}, {control.value} control "
@@ -585,6 +631,7 @@ def _assemble(
     for k, (a, b) in enumerate(pattern.spans(v)):
         nodes[f"X{k + 1}"] = (np.linspace(a, b, disc.nodes + 1), blocks[f"X{k + 1}"])
     if ok:
+        t_verify = time.perf_counter()
         ver, shape = verify(
             channel,
             friction,
@@ -597,6 +644,7 @@ def _assemble(
             nodes=nodes,
             tol=opts.verify_tol,
         )
+        PROFILE["verify_seconds"] += time.perf_counter() - t_verify
     else:
         # an unconverged iterate is no equilibrium: do not spend a (possibly very long)
         # re-integration of arbitrary values on it; the nodes serve as its shape

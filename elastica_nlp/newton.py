@@ -40,6 +40,13 @@ class NewtonResult:
     residual: float
     tangent: np.ndarray | None
     message: str
+    #: whether the tangent was taken with the Jacobian at the root (else at the last full Newton point,
+    #: after chord steps: a relative error of the order of that point's distance from the root)
+    tangent_exact: bool = True
+
+
+#: residual (max norm, relative to max(1, |x|)) below which Newton keeps its Jacobian (chord steps)
+CHORD = 1e-3
 
 
 class SquareSystem:
@@ -78,10 +85,15 @@ class SquareSystem:
         self._factored = False
 
     def _solve_linear(self, J, rhs) -> np.ndarray:
+        return self._solve_factored(J, rhs, False)
+
+    def _solve_factored(self, J, rhs, fresh: bool) -> np.ndarray:
+        """J^-1 rhs; ``fresh``: the solver already holds the numeric factorisation of this J."""
         if not self._factored:
             self._linsol.sfact(J)
             self._factored = True
-        self._linsol.nfact(J)
+        if not fresh:
+            self._linsol.nfact(J)
         return np.asarray(self._linsol.solve(J, rhs)).ravel()
 
     def solve(
@@ -103,20 +115,31 @@ class SquareSystem:
         nr = float(np.max(np.abs(r))) if r.size else 0.0
         it = 0
         msg = "converged"
+        fresh = False  # whether the factorisation in the solver is that of the current J
+        exact = True  # whether J is the Jacobian at the current point
         while not nr <= tol * scale:
             if it >= max_iter or not math.isfinite(nr):
                 msg = f"no convergence in {it} Newton iterations (residual {nr:.3g})"
                 break
             try:
-                dx = self._solve_linear(J, r)
+                dx = self._solve_factored(J, r, fresh)
+                fresh = True
             except RuntimeError as exc:  # singular Jacobian
                 msg = f"singular Newton system: {exc}"
                 break
             if not np.all(np.isfinite(dx)):
                 msg = "non-finite Newton step"
                 break
-            # the full step, with its Jacobian; halved (residual only) until the residual decreases
             trial = xf - dx
+            if nr <= CHORD * scale:
+                # near the root: a chord step (the Jacobian kept, residual only) converges at once
+                rt = np.asarray(self._res(trial, xk, p)).ravel()
+                nt = float(np.max(np.abs(rt)))
+                if math.isfinite(nt) and nt <= 0.5 * nr:
+                    xf, r, nr, exact = trial, rt, nt, False
+                    it += 1
+                    continue
+            # the full step, with its Jacobian; halved (residual only) until the residual decreases
             rt, Jt, dut = self._sys(trial, xk, p)
             rt = np.asarray(rt).ravel()
             nt = float(np.max(np.abs(rt)))
@@ -136,6 +159,7 @@ class SquareSystem:
                 rt = np.asarray(rt).ravel()
                 nt = float(np.max(np.abs(rt)))
             xf, r, J, du, nr = trial, rt, Jt, dut, nt
+            fresh, exact = False, True
             it += 1
         x = np.array(x0, dtype=float)
         x[self.free] = xf
@@ -147,7 +171,9 @@ class SquareSystem:
         if converged:
             # d(free)/du = -J^-1 dr/du at the solution: the predictor of the next step on the branch
             try:
-                tf = -self._solve_linear(J, np.asarray(du).ravel())
+                # with the Jacobian of the last full Newton point (after chord steps, ~1e-8 from the
+                # root): the predictor and the event slopes, both screenings
+                tf = -self._solve_factored(J, np.asarray(du).ravel(), fresh)
                 tangent = np.zeros_like(x)
                 tangent[self.free] = tf
                 tangent[self.fix[self.input_col]] = 1.0
@@ -155,7 +181,19 @@ class SquareSystem:
                     tangent = None
             except RuntimeError:
                 tangent = None
-        return NewtonResult(x, converged, it, nr, tangent, msg)
+        return NewtonResult(x, converged, it, nr, tangent, msg, exact)
+
+    def tangent(self, x: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+        """The branch tangent dx/du at ``x`` with the Jacobian there (None if singular)."""
+        _r, J, du = self._sys(x[self.free], x[self.fix], p)
+        try:
+            tf = -self._solve_factored(J, np.asarray(du).ravel(), False)
+        except RuntimeError:
+            return None
+        t = np.zeros_like(np.asarray(x, dtype=float))
+        t[self.free] = tf
+        t[self.fix[self.input_col]] = 1.0
+        return t if np.all(np.isfinite(t)) else None
 
 
 def _selection(n: int, idx: np.ndarray) -> ca.DM:

@@ -107,6 +107,7 @@ def result_to_state(r: StepResult) -> dict:
         "tangent_fixed": None
         if r._tangent_key is None
         else np.flatnonzero(np.frombuffer(r._tangent_key, dtype=bool)).tolist(),
+        "tangent_exact": r._tangent_exact,
     }
 
 
@@ -240,4 +241,8 @@ def result_from_state(
             raise ValueError(f"state field 'tangent_fixed' must list variable indices, got {idx!r:.80}")
         fixed[idx] = True
         r._tangent_key = fixed.tobytes()
+        exact = d.get("tangent_exact", True)  # states written before chord steps had exact tangents
+        if not isinstance(exact, bool):
+            raise ValueError(f"state field 'tangent_exact' must be true or false, got {exact!r:.80}")
+        r._tangent_exact = exact
     return r

@@ -13,6 +13,7 @@ along the sliding branch vanishes.
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 
@@ -27,7 +28,12 @@ from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction, SolverOpt
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .state import CONVERGED
 
-__all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome"]
+__all__ = ["Event", "StepperState", "Stepper", "StepperError", "StepOutcome", "SOLVE_COUNTS"]
+
+#: Diagnostics for benchmarks: NLP solves of every stepper in this process by purpose ("trial": the
+#: step itself and its retries, "event": locating transitions, "transition": the new pattern and
+#: friction state), accepted steps ("accepted") and located events ("events"). Never in result files.
+SOLVE_COUNTS: collections.Counter = collections.Counter()
 
 
 @dataclass(frozen=True)
@@ -186,6 +192,7 @@ class Stepper:
         self.probe = 1e-6
         #: solves without the Ipopt fallback (the cheap first pass of a trial step)
         self._newton_only = False
+        self._phase = "trial"
 
     # -- state -------------------------------------------------------------------------
     def init(self, value: float = 0.0) -> StepperState:
@@ -314,6 +321,7 @@ class Stepper:
             )
 
         self._solves += 1
+        SOLVE_COUNTS[self._phase] += 1
         if self._solves > self.max_solves_per_step:
             raise _BudgetExhausted()
         r = run(self.disc, guess)
@@ -386,7 +394,22 @@ class Stepper:
             ea, eb = (self._events_of(r, v, _NodeClearance(self.channel, nodes)) for v, nodes in (pa, pb))
             out = {k: (ea[k] - eb[k]) / (2 * h) for k in ea if k in eb and math.isfinite(ea[k] - eb[k])}
         cache["slopes"] = out
+        cache["values"] = (
+            {
+                k: (pa[0][k] - pb[0][k]) / (2 * h)
+                for k in ("S", "dl_B", "Q_B", "R_C")
+                if k in pa[0] and k in pb[0]
+            }
+            if pa is not None and pb is not None
+            else {}
+        )
         return out
+
+    def _value_slopes(self, r: StepResult) -> dict[str, float]:
+        """d(value)/d(input) along ``r``'s branch for S, Delta_l_B, Q_B and R_C, from its Newton tangent
+        (exact for the discretised system; a linear map of the tangent); empty without one."""
+        self._slopes(r)
+        return {k: v for k, v in r.__dict__["_slopes_cache"]["values"].items() if math.isfinite(v)}
 
     def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]:
         """Quantities whose sliding direction must persist: name -> (value key, sign)."""
@@ -478,7 +501,9 @@ class Stepper:
             u0 = cur.input
             goal = target
             for _ in range(self.max_halvings + 1):
+                self._phase = "trial"
                 trial, u1 = self._trial(cur, goal, results, events)
+                self._phase = "event"
                 try:
                     found = self._first_event(cur, trial, u0, u1)
                     break
@@ -506,6 +531,7 @@ class Stepper:
                     )
                 cur = StepperState(trial)
                 results.append(trial)
+                SOLVE_COUNTS["accepted"] += 1
                 continue
             n_events += 1
             if n_events > self.max_events:
@@ -518,7 +544,10 @@ class Stepper:
                     kind="chatter",
                 )
             kind, u_star, at = found
+            self._phase = "transition"
             new, stop = self._transition(cur, kind, u_star, at, target, results, events)
+            SOLVE_COUNTS["events"] += 1
+            SOLVE_COUNTS["accepted"] += 1
             # the input of the equilibrium after the transition: a contact's onset is refined on the
             # contact branch (R_C = 0), beyond the free branch's clearance root u_star
             events.append(Event(kind if not stop else "max_force", new.value, at.label, new.label, new))
@@ -585,7 +614,6 @@ class Stepper:
         """Earliest event between u0 and u1 on the branch of ``cur``: (kind, u*, result at u*)."""
         e0 = self._events(cur.result)
         e1 = self._events(trial)
-        cands: list[tuple[float, str, StepResult]] = []
         cache: dict[float, StepResult] = {u0: cur.result, u1: trial}
 
         def at(u: float) -> StepResult:
@@ -598,44 +626,76 @@ class Stepper:
             return cache[u]
 
         thresh = 1e-12
+        d = math.copysign(1.0, u1 - u0)
+
+        def earlier(a: float, b: float) -> bool:
+            return d * (a - u0) < d * (b - u0)
 
         def crossings(
             u_end: float, e_end: dict[str, float], names=None
         ) -> list[tuple[float, str, StepResult]]:
-            """Zero crossings in (u0, u_end] of the event functions negative at u_end."""
-            found = []
+            """The earliest zero crossing in (u0, u_end] of the event functions negative at u_end.
+
+            Located one at a time in the order of their estimated roots (secant of the end values);
+            a function that is admissible at the earliest crossing found so far, with no dip before
+            it (Hermite check on values and slopes, no solve), crosses later and is not located."""
+            todo = []
             for name, val in e_end.items():
                 if val >= -thresh or (names is not None and name not in names):
                     continue
+                v0 = e0.get(name, math.nan)
+                est = u0 + (u_end - u0) * v0 / (v0 - val) if math.isfinite(v0) and v0 > thresh else u0
+                todo.append((d * (est - u0), name))
+            best: tuple[float, str, StepResult] | None = None
+            for _, name in sorted(todo):
+                hi = u_end
+                if best is not None:
+                    if best[0] == u0:
+                        break  # nothing is earlier than the start
+                    eb = self._events(best[2])
+                    hi = best[0]
+                    if eb.get(name, -1.0) >= -thresh:
+                        # admissible at the best crossing: only a dip before it could be earlier,
+                        # bracketed at the dip's minimum
+                        dips = self._dip(cur.result, best[2], e0, eb, u0, best[0], thresh, names={name})
+                        if not dips or self._events(at(dips[0]))[name] >= -thresh:
+                            continue
+                        hi = dips[0]
                 v0 = e0.get(name, math.nan)
                 lo = u0
                 if not math.isfinite(v0) or v0 <= thresh:
                     # the branch starts on this event's boundary (e.g. just after a transition, where
                     # a contact force or cone slack is zero): look just past the start before deciding
-                    lo = u0 + self.probe * math.copysign(1.0, u_end - u0)
-                    if abs(lo - u0) >= abs(u_end - u0) or self._events(at(lo))[name] <= thresh:
-                        found.append((u0, name, cur.result))
+                    lo = u0 + self.probe * d
+                    if abs(lo - u0) >= abs(hi - u0) or self._events(at(lo))[name] <= thresh:
+                        best = (u0, name, cur.result)
                         continue
                 # a branch lost inside the bracket propagates (_BranchLost): the step is then
                 # retried shorter, never taken as the event location
-                us = self._locate(name, lo, u_end, at)
-                found.append((us, name, at(us)))
-            return found
+                us = self._locate(name, lo, hi, at)
+                if best is None or earlier(us, best[0]):
+                    best = (us, name, at(us))
+            return [] if best is None else [best]
 
-        d = math.copysign(1.0, u1 - u0)
         # an event function may dip below zero and come back within a long step: the cubic through
         # its values and slopes at both ends (Hermite) shows where; the branch is solved there and
         # the first part searched if something is negative. Without slopes (an Ipopt solve at an
         # end) the midpoint is probed instead.
         u_end, e_end = u1, e1
         if abs(u1 - u0) > 8 * self.probe:
-            um = self._dip(cur.result, trial, e0, e1, u0, u1, thresh)
-            if um is not None:
+            # nearest the start first: at the first point where a function is negative, every
+            # earlier candidate has been looked at
+            for um in self._dip(cur.result, trial, e0, e1, u0, u1, thresh):
                 em = self._events(at(um))
                 if any(val < -thresh for val in em.values()):
                     u_end, e_end = um, em
+                    break
         cands = crossings(u_end, e_end)
-        cands += self._shear_reversal(cur, trial, u0, u1, at, crossings)
+        # the slip checks need only look up to the earliest crossing
+        u_hi = cands[0][0] if cands else u1
+        r_hi = cands[0][2] if cands else trial
+        if u_hi != u0:
+            cands += self._shear_reversal(cur, r_hi, u0, u_hi, at, crossings)
         # the earliest crossing must leave every other event function admissible where it is;
         # one that is negative there crossed earlier still
         for _ in range(6):
@@ -647,85 +707,118 @@ class Stepper:
             if not late or us == u0:
                 break
             cands += crossings(us, self._events(r), late)
+        if cands:
+            u_hi, _, r_hi = min(cands, key=lambda c: d * (c[0] - u0))
         for name, (key, sgn) in self._rates(cur.result).items():
+            if u_hi == u0:
+                break
             base = cur.result.values[key]
             h = self.probe * d
-            if sgn * (trial.values[key] - base) >= -thresh:
+            if sgn * (r_hi.values[key] - base) >= -thresh:
                 continue
 
             def rate(u: float, key=key, sgn=sgn, h=h) -> float:
-                a, b = at(u), at(u + h)
-                return sgn * (b.values[key] - a.values[key]) / abs(h)
+                # d(key)/d(input) along the branch: from the Newton tangent where the solve has one,
+                # else a forward difference over one probe step
+                a = at(u)
+                # the rate vanishes at the root: an approximate tangent's error is not relative to it
+                a._make_tangent_exact()
+                sl = self._value_slopes(a).get(key)
+                if sl is not None:
+                    return sgn * sl * d
+                return sgn * (at(u + h).values[key] - a.values[key]) / abs(h)
 
             if rate(u0) <= 0:
                 cands.append((u0, name, cur.result))
                 continue
-            # the slip reversed inside the step: find where its rate vanishes
-            grid = np.linspace(u0, u1 - h, 9)
-            rates = [rate(u) for u in grid]
-            k = (
-                next(i for i, r in enumerate(rates) if r <= 0)
-                if any(r <= 0 for r in rates)
-                else len(grid) - 1
-            )
-            us = brentq(rate, grid[max(k - 1, 0)], grid[k], xtol=self.event_xtol) if k > 0 else u0
+            if rate(u_hi) <= 0:
+                us = brentq(rate, u0, u_hi, xtol=self.event_xtol)
+            else:
+                # the slip reversed and resumed inside the step: find where its rate vanishes
+                grid = np.linspace(u0, u_hi - h, 9)
+                rates = [rate(u) for u in grid]
+                k = next((i for i, r in enumerate(rates) if r <= 0), len(grid) - 1)
+                us = brentq(rate, grid[max(k - 1, 0)], grid[k], xtol=self.event_xtol) if k > 0 else u0
             cands.append((us, name, at(us)))
         if not cands:
             return None
         us, name, r = min(cands, key=lambda c: d * (c[0] - u0))
         return name, us, r
 
-    def _dip(self, r0: StepResult, r1: StepResult, e0: dict, e1: dict, u0: float, u1: float, thresh: float):
-        """Input inside (u0, u1) where an event function positive at both ends may be negative, or
-        None: the minimum of the cubic Hermite interpolant of its values and slopes (the midpoint
-        when slopes are missing)."""
+    def _dip(
+        self,
+        r0: StepResult,
+        r1: StepResult,
+        e0: dict,
+        e1: dict,
+        u0: float,
+        u1: float,
+        thresh: float,
+        names: set[str] | None = None,
+    ):
+        """Inputs inside (u0, u1), nearest u0 first, where an event function positive at both ends
+        may be negative: the minima of the cubic Hermite interpolants of their values and slopes
+        that are negative (the midpoint when slopes are missing); empty if there are none."""
         s0, s1 = self._slopes(r0), self._slopes(r1)
         du = u1 - u0
         t = np.linspace(0.0, 1.0, 65)[1:-1]
         h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-        best = None
+        found: set[int] = set()
         for name, f1 in e1.items():
+            if names is not None and name not in names:
+                continue
             f0 = e0.get(name, math.nan)
             if not (f0 > thresh and f1 > -thresh):
                 continue  # a sign change at the ends is found anyway; a start on the boundary too
             if name not in s0 or name not in s1:
-                return u0 + 0.5 * du  # no slopes: probe the midpoint
+                return [u0 + 0.5 * du]  # no slopes: probe the midpoint
             H = h00 * f0 + h10 * du * s0[name] + h01 * f1 + h11 * du * s1[name]
             k = int(np.argmin(H))
-            if H[k] < -thresh and (best is None or H[k] < best[0]):
-                best = (H[k], u0 + t[k] * du)
-        return None if best is None else best[1]
+            if H[k] < -thresh:
+                found.add(k)
+        return [u0 + t[k] * du for k in sorted(found)]
 
     def _locate(self, name: str, lo: float, hi: float, at) -> float:
         """Root of the event function ``name`` in the bracket [lo, hi] (>= 0 at lo, < 0 at hi).
 
-        Newton steps along the branch with the slope from each solve's tangent, kept inside the
-        bracket (a step leaving it is replaced by the secant of the bracket); converged when the
-        Newton correction is below ``event_xtol``. Brent's method on what is left of the bracket if
-        that takes more than a few solves or the slopes are missing."""
+        Each new point is the root of the cubic Hermite interpolant of the values and slopes (from
+        each solve's Newton tangent) at the ends of the bracket, else of its secant, kept away from
+        the ends; converged when the Newton correction at a point is below ``event_xtol`` or the
+        bracket is that narrow. Brent's method on what is left of the bracket if that takes more
+        than a few solves."""
 
         def f(u: float) -> float:
             return self._events(at(u))[name]
 
+        def slope(u: float) -> float | None:
+            r = at(u)
+            r._make_tangent_exact()  # one evaluation: the iteration then converges as Newton's
+            sl = self._slopes(r).get(name)
+            return sl if sl is not None and math.isfinite(sl) and sl != 0 else None
+
         a, b = lo, hi
         fa, fb = f(a), f(b)
-        for _ in range(5):
-            if abs(b - a) <= self.event_xtol:
+        for _ in range(6):
+            w = b - a
+            if abs(w) <= self.event_xtol:
                 return b
-            # Newton from the end nearer the root, else the secant of the bracket
+            sa, sb = slope(a), slope(b)
             cand = None
-            for u, fu in sorted(((a, fa), (b, fb)), key=lambda c: abs(c[1])):
-                sl = self._slopes(at(u)).get(name)
-                if sl and math.isfinite(sl) and sl != 0:
-                    c = u - fu / sl
-                    if min(a, b) < c < max(a, b):
-                        cand = c
-                        break
+            if sa is not None and sb is not None:
+                t = _hermite_root(fa, sa * w, fb, sb * w)
+                if t is not None:
+                    cand = a + t * w
             if cand is None:
-                cand = a - fa * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+                cand = a - fa * w / (fb - fa) if fb != fa else a + 0.5 * w
+            # keep a point off the ends (a root at an end needs no second visit)
+            guard = 1e-3 * abs(w)
+            lo_, hi_ = min(a, b) + guard, max(a, b) - guard
+            cand = min(max(cand, lo_), hi_)
             fc = f(cand)
-            sl = self._slopes(at(cand)).get(name)
-            if sl and math.isfinite(sl) and sl != 0 and abs(fc / sl) <= self.event_xtol:
+            sl = slope(cand)
+            if sl is not None and abs(fc / sl) <= self.event_xtol:
+                # one Newton correction from here is below the tolerance: the root is within it;
+                # the point solved (on the admissible side or within the tolerance) is returned
                 return cand
             if fc >= 0:
                 a, fa = cand, fc
@@ -847,12 +940,16 @@ class Stepper:
         return new, False
 
     def _zero_of(self, r: StepResult, key: str, u: float, target: float) -> tuple[float, StepResult]:
-        """Secant iterations for ``r.values[key] = 0`` on ``r``'s branch near input ``u``."""
+        """Newton (slope from each solve's tangent) or secant iterations for ``r.values[key] = 0`` on
+        ``r``'s branch near input ``u``."""
         st = StepperState(r)
         h = math.copysign(self.probe, target - u)
         best = (abs(r.values[key]), u, r)
         u0, f0 = u, r.values[key]
-        u1 = u + h
+        sl = self._value_slopes(r).get(key)
+        u1 = u - f0 / sl if sl else u + h
+        if sl and abs(f0 / sl) > 100 * self.probe:
+            u1 = u + h  # a tangent step that long is no local correction
         r1 = self._solve(r.pattern, r.wall_mode, r.clamp_mode, u1, st.reference, r)
         for _ in range(8):
             if not r1.verification.accurate:
@@ -862,7 +959,8 @@ class Stepper:
                 best = (abs(f1), u1, r1)
             if abs(f1) < 1e-13 or f1 == f0:
                 break
-            u0, f0, u1 = u1, f1, u1 - f1 * (u1 - u0) / (f1 - f0)
+            sl = self._value_slopes(r1).get(key)
+            u0, f0, u1 = u1, f1, (u1 - f1 / sl if sl else u1 - f1 * (u1 - u0) / (f1 - f0))
             r1 = self._solve(r.pattern, r.wall_mode, r.clamp_mode, u1, st.reference, r1)
         return best[1], best[2]
 
@@ -871,29 +969,13 @@ class Stepper:
         st = StepperState(new)
         for _ in range(4):
             r = st.result
-            probe = self._branch(st, u + d)
-            wm, cm = r.wall_mode, r.clamp_mode
-            v, v0 = probe.values, r.values
-            mu_l = self.friction.mu_wall
-            if r.pattern.contact is not Contact.NONE and mu_l > 0:
-                ratio = v["mu"]
-                if wm is WallMode.ROLL and abs(ratio) > mu_l:
-                    wm = WallMode.SLIDE_FWD if ratio > 0 else WallMode.SLIDE_BWD
-                elif wm in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD) and wm.sign * (v["S"] - v0["S"]) < 0:
-                    wm = WallMode.ROLL
-            if r.clamp_mode is ClampMode.STICK and self.control is Control.DISPLACEMENT:
-                e = self._events(probe)  # re-armed just beyond the limit, as on the branch
-                if e["clamp_out"] < 0:
-                    cm = ClampMode.SLIP_OUT
-                elif e["clamp_in"] < 0:
-                    cm = ClampMode.SLIP_IN
-            elif (
-                r.clamp_mode is not ClampMode.STICK
-                and self.friction.mu_clamp > 0  # a frictionless clamp holds no axial load
-                and r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) < 0.5 * abs(d)
-            ):
-                # the output no longer follows the input (rigid-body rate 1): B sticks again
-                cm = ClampMode.STICK
+            # the branch just past u: its first-order prediction where every test it decides is
+            # clear of its threshold by far more than the prediction's error, else a solve
+            modes = self._predicted_modes(r, d)
+            if modes is None:
+                probe = self._branch(st, u + d)
+                modes = self._modes_past(r, probe.values, probe.verification, d)[:2]
+            wm, cm = modes
             if (wm, cm) == (r.wall_mode, r.clamp_mode):
                 return r
             nr = self._solve(r.pattern, wm, cm, u, st.reference, r)
@@ -901,6 +983,61 @@ class Stepper:
                 return r
             st = StepperState(nr)
         return st.result
+
+    def _modes_past(self, r: StepResult, v: dict, ver, d: float) -> tuple:
+        """(wall mode, clamp mode, tests) just past a transition from ``r``, with ``v`` (and the
+        clearances ``ver``) the values a probe step ``d`` further; tests maps each deciding quantity
+        to (its value, its threshold)."""
+        wm, cm = r.wall_mode, r.clamp_mode
+        v0 = r.values
+        tests: dict[str, tuple[float, float]] = {}
+        mu_l = self.friction.mu_wall
+        if r.pattern.contact is not Contact.NONE and mu_l > 0:
+            ratio = v["mu"]
+            if wm is WallMode.ROLL:
+                tests["ratio"] = (abs(ratio), mu_l)
+                if abs(ratio) > mu_l:
+                    wm = WallMode.SLIDE_FWD if ratio > 0 else WallMode.SLIDE_BWD
+            elif wm in (WallMode.SLIDE_FWD, WallMode.SLIDE_BWD):
+                tests["slip_rate"] = ((v["S"] - v0["S"]) / abs(d), 0.0)
+                if wm.sign * (v["S"] - v0["S"]) < 0:
+                    wm = WallMode.ROLL
+        if r.clamp_mode is ClampMode.STICK and self.control is Control.DISPLACEMENT:
+            e = self._events_of(r, v, ver)  # re-armed just beyond the limit, as on the branch
+            tests["clamp_out"] = (e["clamp_out"], 0.0)
+            tests["clamp_in"] = (e["clamp_in"], 0.0)
+            if e["clamp_out"] < 0:
+                cm = ClampMode.SLIP_OUT
+            elif e["clamp_in"] < 0:
+                cm = ClampMode.SLIP_IN
+        elif r.clamp_mode is not ClampMode.STICK and self.friction.mu_clamp > 0:
+            # a frictionless clamp holds no axial load; else when the output no longer follows the
+            # input (rigid-body rate 1), B sticks again
+            rate = r.clamp_mode.sign * (v["dl_B"] - v0["dl_B"]) / abs(d)
+            tests["output_rate"] = (rate, 0.5)
+            if rate < 0.5:
+                cm = ClampMode.STICK
+        return wm, cm, tests
+
+    def _predicted_modes(self, r: StepResult, d: float) -> tuple | None:
+        """The modes of :meth:`_modes_past` from the branch's first-order prediction, or None where a
+        solve must decide: no tangent, or a test not clear of its threshold by 1e-9 plus ten times
+        the prediction's nonlinearity along the tangent (the second difference of the quantity over
+        +-d; near a singular Jacobian a long tangent makes the linear prediction poor)."""
+        pp, pm = r.predicted(d), r.predicted(-d)
+        if pp is None or pm is None:
+            return None
+        wm, cm, tp = self._modes_past(r, pp[0], _NodeClearance(self.channel, pp[1]), d)
+        _, _, tm = self._modes_past(r, pm[0], _NodeClearance(self.channel, pm[1]), d)
+        _, _, t0 = self._modes_past(r, r.values, r.verification, d)
+        for k, (val, thr) in tp.items():
+            if k not in tm or k not in t0:
+                return None
+            zero = 0.0 if k in ("slip_rate", "output_rate") else t0[k][0]
+            err = abs(val + tm[k][0] - 2 * zero)
+            if not abs(val - thr) > 1e-9 + 10 * err:
+                return None
+        return wm, cm
 
 
 class _NodeClearance:
@@ -933,3 +1070,14 @@ def _touch_guess(channel: Channel, free: StepResult, wall: Wall) -> Guess:
     vals.update(s_C=s_c, theta_C=th_c, u_C=u_c, R_C=0.0, T_C=0.0, mu=0.0)
     vals["S"] = vals["dl_A"] - s_c + float(w.arc(np.array([u_c]), channel.p)[0])
     return Guess(vals, sh)
+
+
+def _hermite_root(f0: float, m0: float, f1: float, m1: float) -> float | None:
+    """First root in (0, 1) of the cubic Hermite interpolant with values f0, f1 and (scaled) slopes
+    m0, m1 at 0 and 1, or None."""
+    # p(t) = f0 h00 + m0 h10 + f1 h01 + m1 h11 in powers of t
+    c3 = 2 * f0 + m0 - 2 * f1 + m1
+    c2 = -3 * f0 - 2 * m0 + 3 * f1 - m1
+    roots = np.roots([c3, c2, m0, f0]) if abs(c3) + abs(c2) > 0 else np.roots([m0, f0])
+    real = sorted(float(t.real) for t in roots if abs(t.imag) <= 1e-12 and 0.0 < t.real < 1.0)
+    return real[0] if real else None

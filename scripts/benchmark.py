@@ -1,257 +1,350 @@
-"""Time per equilibrium: warm-started NLP against the shooting baseline, on the same states.
+"""Speed of the NLP against the shooting baseline, on the same states and paths in one run.
 
-The states are the equilibria of the Fig. 5 load-unload path (psi = 150 deg, eta = 0.8,
-mu_l = 0.5, mu_B = 1, push). Each state is solved again, in one run:
+Measures, in this order (so that the first cycles include the problem builds of a fresh process):
 
-(a) by :func:`elastica_nlp.solve_equilibrium`, warm-started from the previous state's
-    StepResult (primal-dual when the pattern is the same), with the state's friction modes
-    and rolling references fixed;
-(b) by :func:`elastica_nlp.shooting.shoot` (scipy, the paper's method), starting from the
-    previous state's values;
-(c) by :func:`elastica_nlp.solve_equilibrium` from the unloaded arc (cold start).
+1. **Cycles** -- the Fig. 5 push cycle (mu_l = 0.5 and 0), the Fig. 6 pull cycle (mu_l = 0.5) and
+   the Fig. 7 sinusoid (amplitude 0.3, 2 cycles): wall time of the stepper (first run in this
+   process, with builds, and a second run with every problem cached), solves per accepted step
+   and per located event, Newton and Ipopt iterations, the verification's share; and the
+   baseline: :func:`elastica_nlp.shooting.shoot` chained through the same accepted states, each
+   started from the previous state's values (the paper's method as a careful user writes it; it
+   does not locate events, so it is a lower bound for a shooting path).
+2. **Steps** -- every accepted state of the Fig. 5 and Fig. 6 cycles solved again, warm-started
+   from the state before it as the stepper does, by :func:`elastica_nlp.solve_equilibrium`
+   (verified) and by the shooting baseline: median ms per step, ``speedup_vs_shooting`` (baseline
+   ms / verified NLP ms) and ``solve_speedup_vs_shooting`` (baseline ms / NLP ms without the
+   verification), overall and per contact pattern; the largest |Delta_l_A| difference.
+3. **Commands** -- ``elastica-nlp paper`` (and ``reproduce`` where it exists) in a subprocess:
+   wall time and peak memory.
 
-Prints median and mean time per step, the ratio shooting / warm NLP, the Ipopt iteration
-counts and the largest difference between the solutions; writes benchmark.{json,csv} to --out.
-A measurement, not a test: timings depend on the machine and its load. Exit status 1 if a
-solve fails or the NLP and the shooting solutions differ by more than --agree [r_o].
+A measurement, not a test: timings depend on the machine and its load. Exit status 1 if a solve
+fails or the NLP and the shooting solutions differ by more than --agree.
 
-    python scripts/benchmark.py --out results/benchmark
+    python scripts/benchmark.py --json              # one JSON object on stdout
+    python scripts/benchmark.py --out results/bench # also benchmark.json and benchmark_steps.csv
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import json
 import math
 import os
 import platform
+import resource
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi
+import numpy as np
 
-from elastica_nlp import CircularChannel, Discretisation, Friction, load_unload, solve_equilibrium
+import elastica_nlp
+from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid, solve_equilibrium
+from elastica_nlp.equilibrium import PROFILE
 from elastica_nlp.io import write_csv, write_json
 from elastica_nlp.shooting import VALUE_KEYS, shoot
+from elastica_nlp.stepper import SOLVE_COUNTS
+
+CHANNEL = CircularChannel.from_degrees(150.0, 0.8)
+MU_B = 1.0
 
 
-@contextlib.contextmanager
-def _captured_output(lines: list[str]):
-    """Send file descriptors 1 and 2 to a temporary file and append what was written to
-    ``lines``: cold starts from the arc pass through NaN regions, and Ipopt's evaluation
-    warnings (written by CasADi's C++ core) would flood the terminal."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    with tempfile.TemporaryFile(mode="w+") as tmp:
-        os.dup2(tmp.fileno(), 1)
-        os.dup2(tmp.fileno(), 2)
-        try:
-            yield
-        finally:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
-            tmp.seek(0)
-            lines.extend(tmp.read().splitlines())
-
-
-def _stats(xs: Sequence[float]) -> dict:
+def _median(xs: Sequence[float]) -> float | None:
     xs = list(xs)
-    if not xs:
-        return {"n": 0, "median": None, "mean": None, "max": None}
-    return {"n": len(xs), "median": statistics.median(xs), "mean": statistics.fmean(xs), "max": max(xs)}
+    return statistics.median(xs) if xs else None
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return a / b if a is not None and b else None
+
+
+def _shoot_from(prev, r):
+    """The shooting baseline for state ``r``, started from the values of ``prev``."""
+    guess = {k: prev.values[k] for k in VALUE_KEYS if math.isfinite(prev.values.get(k, math.nan))}
+    contact = r.pattern.contact.value
+    return shoot(
+        r.channel,
+        r.friction,
+        contact=contact,
+        wall=r.pattern.wall,
+        wall_mode=None if contact == "none" else r.wall_mode.value,
+        clamp_mode=r.clamp_mode.value,
+        control=r.control.value,
+        value=r.value,
+        slip_ref=r.reference.slip,
+        dl_B_ref=r.reference.dl_B,
+        guess=guess,
+    )
+
+
+def _profiled(fn: Callable[[], object]) -> tuple[object, float, dict, dict]:
+    """Run ``fn`` and return (its result, seconds, solver profile, stepper solve counts)."""
+    PROFILE.clear()
+    SOLVE_COUNTS.clear()
+    t = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t, dict(PROFILE), dict(SOLVE_COUNTS)
+
+
+def _cycle_record(fn: Callable[[], object]) -> tuple[dict, object]:
+    path, first, prof, counts = _profiled(fn)
+    _, again, prof2, counts2 = _profiled(fn)  # every problem built: the cost of the path itself
+    solves = counts2.get("trial", 0) + counts2.get("event", 0) + counts2.get("transition", 0)
+    accepted = counts2.get("accepted", 0)
+    events = counts2.get("events", 0)
+    # the baseline: shooting chained through the accepted states (values at each state's input)
+    t = time.perf_counter()
+    worst, failures = 0.0, 0
+    res = path.results
+    for prev, r in zip(res[:-1], res[1:], strict=True):
+        sh = _shoot_from(prev, r)
+        if not sh.success:
+            failures += 1
+        else:
+            worst = max(
+                worst, abs(sh.values["dl_A"] - r.values["dl_A"]), abs(sh.values["dl_B"] - r.values["dl_B"])
+            )
+    t_shoot = time.perf_counter() - t
+    rec = {
+        "nlp_seconds": again,
+        "nlp_seconds_first_run_with_builds": first,
+        "shooting_seconds": t_shoot,
+        "speedup_vs_shooting": _ratio(t_shoot, again),
+        "states": len(res),
+        "accepted_steps": accepted,
+        "located_events": events,
+        "solves": solves,
+        "solves_per_accepted_step": _ratio(solves, accepted),
+        "event_solves_per_located_event": _ratio(counts2.get("event", 0), events),
+        "solves_by_phase": {k: counts2.get(k, 0) for k in ("trial", "event", "transition")},
+        "newton_solves": prof2.get("newton_solves", 0),
+        "newton_iterations": prof2.get("newton_iterations", 0),
+        "ipopt_solves": prof2.get("ipopt_solves", 0),
+        "ipopt_iterations": prof2.get("ipopt_iterations", 0),
+        "verify_share": _ratio(prof2.get("verify_seconds", 0.0), again),
+        "shooting_failures": failures,
+        "max_abs_dl_shooting_minus_nlp": worst,
+    }
+    return rec, path
+
+
+def _step_records(paths: dict[str, object], max_states: int | None = None) -> list[dict]:
+    recs = []
+    for name, path in paths.items():
+        res = path.results[: None if max_states is None else max_states + 1]
+        for k, (prev, r) in enumerate(zip(res[:-1], res[1:], strict=True)):
+            modes = dict(
+                pattern=r.pattern,
+                control=r.control,
+                value=r.value,
+                reference=r.reference,
+                wall_mode=r.wall_mode,
+                clamp_mode=r.clamp_mode,
+                discretisation=r.discretisation,
+                raise_on_failure=False,
+            )
+            PROFILE.clear()
+            t = time.perf_counter()
+            warm = solve_equilibrium(r.channel, r.friction, guess=prev, **modes)
+            t_warm = time.perf_counter() - t
+            t_verify = PROFILE.get("verify_seconds", 0.0)
+            t = time.perf_counter()
+            sh = _shoot_from(prev, r)
+            t_shoot = time.perf_counter() - t
+            recs.append(
+                {
+                    "path": name,
+                    "state": k + 1,
+                    "pattern": r.pattern.contact.value,
+                    "label": r.label,
+                    "input": r.value,
+                    "same_pattern": prev.pattern == r.pattern,
+                    "nlp_ms": 1e3 * t_warm,
+                    "nlp_solve_ms": 1e3 * (t_warm - t_verify),
+                    "nlp_verify_ms": 1e3 * t_verify,
+                    "newton_iterations": PROFILE.get("newton_iterations", 0),
+                    "ipopt_iterations": PROFILE.get("ipopt_iterations", 0),
+                    "nlp_success": warm.success,
+                    "shooting_ms": 1e3 * t_shoot,
+                    "shooting_success": sh.success,
+                    "dl_A_nlp_minus_shooting": (
+                        warm.values["dl_A"] - sh.values["dl_A"] if warm.success and sh.success else None
+                    ),
+                }
+            )
+    return recs
+
+
+def _step_summary(recs: list[dict]) -> dict:
+    def block(rs: list[dict]) -> dict:
+        nlp = _median(r["nlp_ms"] for r in rs)
+        solve = _median(r["nlp_solve_ms"] for r in rs)
+        sh = _median(r["shooting_ms"] for r in rs)
+        return {
+            "states": len(rs),
+            "nlp_ms_median": nlp,
+            "nlp_solve_ms_median": solve,
+            "nlp_verify_ms_median": _median(r["nlp_verify_ms"] for r in rs),
+            "shooting_ms_median": sh,
+            "speedup_vs_shooting": _ratio(sh, nlp),
+            "solve_speedup_vs_shooting": _ratio(sh, solve),
+            "newton_iterations_median": _median(r["newton_iterations"] for r in rs),
+            "ipopt_solves": sum(r["ipopt_iterations"] > 0 for r in rs),
+        }
+
+    out = block(recs)
+    out["per_pattern"] = {
+        p: block([r for r in recs if r["pattern"] == p])
+        for p in ("none", "point", "line")
+        if any(r["pattern"] == p for r in recs)
+    }
+    out["nlp_failures"] = sum(not r["nlp_success"] for r in recs)
+    out["shooting_failures"] = sum(not r["shooting_success"] for r in recs)
+    diffs = [abs(r["dl_A_nlp_minus_shooting"]) for r in recs if r["dl_A_nlp_minus_shooting"] is not None]
+    out["max_abs_dl_A_nlp_minus_shooting"] = max(diffs, default=None)
+    return out
+
+
+def _command(sub: str) -> dict:
+    """Wall time and peak memory of ``elastica-nlp SUB --out TMP`` in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        code = (
+            "import resource, sys, time\n"
+            "from elastica_nlp.cli import main\n"
+            "t = time.perf_counter()\n"
+            f"rc = main([{sub!r}, '--out', {tmp!r}])\n"
+            "print('BENCH', rc, time.perf_counter() - t,"
+            " resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+        )
+        t = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+        wall = time.perf_counter() - t
+    line = [ln for ln in p.stderr.splitlines() if ln.startswith("BENCH ")]
+    if p.returncode != 0 or not line:
+        return {"returncode": p.returncode, "error": p.stderr.strip().splitlines()[-3:]}
+    _, rc, inside, rss_kb = line[-1].split()
+    return {
+        "returncode": int(rc),
+        "wall_seconds": wall,
+        "seconds_inside": float(inside),
+        "peak_memory_mb": int(rss_kb) / 1024,
+    }
+
+
+def _has_command(sub: str) -> bool:
+    from elastica_nlp.cli import build_parser
+
+    subs = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return any(sub in a.choices for a in subs)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
-    ap.add_argument("--out", type=Path, default=Path("results/benchmark"), help="output folder")
-    ap.add_argument("--dF", type=float, default=0.1, help="force increment of the path [EI/r_o^2]")
-    ap.add_argument("--max-states", type=int, default=None, help="benchmark only the first N states")
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout (no table)")
     ap.add_argument(
-        "--nodes",
-        type=int,
-        default=None,
-        help=f"shooting intervals per segment (default {Discretisation().nodes})",
+        "--out", type=Path, default=None, help="also write benchmark.json and benchmark_steps.csv here"
     )
     ap.add_argument(
-        "--substeps",
-        type=int,
-        default=None,
-        help=f"RK4 steps per interval (default {Discretisation().substeps})",
+        "--quick",
+        action="store_true",
+        help="the Fig. 5 cycle and its first 40 states only, no commands (tests)",
     )
-    ap.add_argument("--no-cold", action="store_true", help="skip the cold-start NLP solves")
-    ap.add_argument("--agree", type=float, default=1e-6, help="largest accepted |dl_A| difference [r_o]")
+    ap.add_argument("--no-commands", action="store_true", help="skip timing paper/reproduce in a subprocess")
+    ap.add_argument("--agree", type=float, default=1e-6, help="largest accepted |Delta_l| difference [r_o]")
     ap.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
     args = ap.parse_args(argv)
-    kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
-    disc = Discretisation(**kw)
-    channel = CircularChannel.from_degrees(150.0, 0.8)
-    friction = Friction(mu_wall=0.5, mu_clamp=1.0)
 
     def say(msg: str) -> None:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    say("computing the Fig. 5 path (mu_l = 0.5, push) ...")
-    t0 = time.perf_counter()
-    path = load_unload(channel, friction, direction="push", dF=args.dF, discretisation=disc)
-    t_path = time.perf_counter() - t0
-    pairs = list(zip(path.results[:-1], path.results[1:], strict=True))[: args.max_states]
-
-    records = []
-    cold_output: list[str] = []
-    for k, (prev, r) in enumerate(pairs):
-        modes = dict(
-            pattern=r.pattern,
-            control=r.control,
-            value=r.value,
-            reference=r.reference,
-            wall_mode=r.wall_mode,
-            clamp_mode=r.clamp_mode,
-            discretisation=disc,
-            raise_on_failure=False,
-        )
-        t = time.perf_counter()
-        warm = solve_equilibrium(channel, friction, guess=prev, **modes)
-        t_warm = time.perf_counter() - t
-
-        guess = {key: prev.values[key] for key in VALUE_KEYS if math.isfinite(prev.values.get(key, math.nan))}
-        contact = r.pattern.contact.value
-        t = time.perf_counter()
-        sh = shoot(
-            channel,
-            friction,
-            contact=contact,
-            wall=r.pattern.wall,
-            wall_mode=None if contact == "none" else r.wall_mode.value,
-            clamp_mode=r.clamp_mode.value,
-            control=r.control.value,
-            value=r.value,
-            slip_ref=r.reference.slip,
-            dl_B_ref=r.reference.dl_B,
-            guess=guess,
-        )
-        t_shoot = time.perf_counter() - t
-
-        rec = {
-            "state": k + 1,
-            "label": r.label,
-            "F_A": r.value,
-            "same_pattern": prev.pattern == r.pattern,
-            "nlp_warm_s": t_warm,
-            "nlp_warm_iterations": warm.iterations,
-            "nlp_warm_success": warm.success,
-            "shooting_s": t_shoot,
-            "shooting_success": sh.success,
-            "shooting_residual": sh.residual,
-            "dl_A_nlp_minus_shooting": warm.values["dl_A"] - sh.values["dl_A"],
-            "dl_A_nlp_minus_path": warm.values["dl_A"] - r.values["dl_A"],
-        }
-        if not args.no_cold:
-            with _captured_output(cold_output):
-                t = time.perf_counter()
-                cold = solve_equilibrium(channel, friction, guess=None, **modes)
-                t_cold = time.perf_counter() - t
-            rec.update(
-                nlp_cold_s=t_cold,
-                nlp_cold_iterations=cold.iterations,
-                nlp_cold_success=cold.success,
-            )
-        records.append(rec)
-        say(
-            f"[{k + 1}/{len(pairs)}] F_A = {r.value:+.4f}  "
-            f"warm {1e3 * t_warm:7.1f} ms ({warm.iterations} it)  "
-            f"shooting {1e3 * t_shoot:7.1f} ms"
-            + ("" if args.no_cold else f"  cold {1e3 * rec['nlp_cold_s']:7.1f} ms")
-        )
-
-    warm_t = _stats(r["nlp_warm_s"] for r in records)
-    shoot_t = _stats(r["shooting_s"] for r in records)
-    summary = {
-        "states": len(records),
-        "path": {"kind": "Fig. 5 load-unload, push", "mu_wall": 0.5, "dF": args.dF, "seconds": t_path},
-        "discretisation": {"nodes": disc.nodes, "substeps": disc.substeps},
-        "nlp_warm_s": warm_t,
-        "nlp_warm_same_pattern_s": _stats(r["nlp_warm_s"] for r in records if r["same_pattern"]),
-        "shooting_s": shoot_t,
-        "ratio_shooting_over_nlp_warm_median": (
-            shoot_t["median"] / warm_t["median"] if warm_t["median"] else None
-        ),
-        "nlp_warm_iterations": _stats(r["nlp_warm_iterations"] for r in records),
-        "nlp_warm_failures": sum(not r["nlp_warm_success"] for r in records),
-        "shooting_failures": sum(not r["shooting_success"] for r in records),
-        "nlp_warm_failures_same_pattern": sum(
-            not r["nlp_warm_success"] for r in records if r["same_pattern"]
-        ),
-        "max_abs_dl_A_nlp_minus_shooting": max(
-            (
-                abs(r["dl_A_nlp_minus_shooting"])
-                for r in records
-                if r["nlp_warm_success"] and r["shooting_success"]
-            ),
-            default=None,
-        ),
-        "max_abs_dl_A_nlp_minus_path": max((abs(r["dl_A_nlp_minus_path"]) for r in records), default=None),
+    cases: dict[str, Callable[[], object]] = {
+        "fig5_push_mu0.5": lambda: load_unload(CHANNEL, Friction(0.5, MU_B), direction="push", dF=0.1),
+        "fig5_push_mu0": lambda: load_unload(CHANNEL, Friction(0.0, MU_B), direction="push", dF=0.1),
+        "fig6_pull_mu0.5": lambda: load_unload(CHANNEL, Friction(0.5, MU_B), direction="pull", dF=0.1),
+        "fig7_sinusoid": lambda: sinusoid(CHANNEL, Friction(0.5, MU_B), amplitude=0.3, cycles=2.0),
+    }
+    if args.quick:
+        cases = {"fig5_push_mu0.5": cases["fig5_push_mu0.5"]}
+    cycles, paths = {}, {}
+    for name, fn in cases.items():
+        say(f"cycle {name} ...")
+        cycles[name], paths[name] = _cycle_record(fn)
+    say("steps: every accepted state again, NLP and shooting ...")
+    recs = _step_records(
+        {k: v for k, v in paths.items() if k in ("fig5_push_mu0.5", "fig6_pull_mu0.5")},
+        40 if args.quick else None,
+    )
+    steps = _step_summary(recs)
+    commands = {}
+    if not (args.quick or args.no_commands):
+        for sub in ("paper", "reproduce"):
+            if _has_command(sub):
+                say(f"command {sub} in a subprocess ...")
+                commands[sub] = _command(sub)
+    result = {
+        "benchmark": "elastica_nlp speed (issue 9)",
+        "steps": steps,
+        "cycles": cycles,
+        "commands": commands,
+        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "settings": {"psi_deg": 150.0, "eta": 0.8, "mu_B": MU_B, "dF": 0.1, "grid": "32 x 4 (default)"},
         "machine": {
             "python": platform.python_version(),
             "casadi": casadi.__version__,
-            "cpu": platform.processor(),
+            "numpy": np.__version__,
+            "elastica_nlp": elastica_nlp.__version__,
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
         },
     }
-    if not args.no_cold:
-        summary["nlp_cold_s"] = _stats(r["nlp_cold_s"] for r in records)
-        summary["nlp_cold_iterations"] = _stats(r["nlp_cold_iterations"] for r in records)
-        summary["nlp_cold_failures"] = sum(not r["nlp_cold_success"] for r in records)
-        summary["nlp_cold_solver_warnings"] = len(cold_output)
-    write_json(args.out / "benchmark.json", {"summary": summary, "states": records})
-    write_csv(args.out / "benchmark.csv", records, list(records[0]) if records else [])
-
-    def line(name: str, t: dict, its: dict | None, failures: int) -> str:
-        tm = "-" if t["median"] is None else f"{1e3 * t['median']:11.2f} {1e3 * t['mean']:10.2f}"
-        it = "-" if its is None or its["median"] is None else f"{its['median']:g} / {its['max']:g}"
-        return f"{name:<28}{tm:>22}  {it:>22}  {failures:>8}"
-
-    print(
-        f"benchmark: {len(records)} states of the Fig. 5 load-unload path "
-        f"(mu_l = 0.5, push, dF = {args.dF:g}), "
-        f"NLP nodes = {disc.nodes}, substeps = {disc.substeps}"
-    )
-    print(
-        f"{'per step':<28}{'median [ms]':>11} {'mean [ms]':>10}  "
-        f"{'iterations median/max':>22}  {'failures':>8}"
-    )
-    print(line("NLP, warm start", warm_t, summary["nlp_warm_iterations"], summary["nlp_warm_failures"]))
-    if not args.no_cold:
-        print(line("NLP, cold start (arc)", summary["nlp_cold_s"], summary["nlp_cold_iterations"],
-                   summary["nlp_cold_failures"]))  # fmt: skip
-    print(line("shooting (scipy baseline)", shoot_t, None, summary["shooting_failures"]))
-    if cold_output:
-        print(f"({len(cold_output)} lines of solver warnings from the cold starts suppressed)")
-    ratio = summary["ratio_shooting_over_nlp_warm_median"]
-    if ratio is not None:
-        print(f"ratio of medians, shooting / warm NLP: {ratio:.1f}")
-    diff = summary["max_abs_dl_A_nlp_minus_shooting"]
-    if diff is not None:
-        print(f"largest |dl_A(NLP) - dl_A(shooting)| = {diff:.2e} r_o over the states both solved")
-    print(f"wrote {args.out / 'benchmark.json'} and {args.out / 'benchmark.csv'}")
-    if summary["nlp_warm_failures"]:
+    if args.out is not None:
+        write_json(args.out / "benchmark.json", result)
+        write_csv(args.out / "benchmark_steps.csv", recs, list(recs[0]) if recs else [])
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
         print(
-            f"note: {summary['nlp_warm_failures']} warm-started NLP solve(s) failed, "
-            f"{summary['nlp_warm_failures_same_pattern']} of them on an unchanged pattern (across a pattern "
-            "change the previous state is only a primal guess; the stepper seeds those solves itself)"
+            f"verified warm step: NLP {steps['nlp_ms_median']:.2f} ms "
+            f"(solve {steps['nlp_solve_ms_median']:.2f} ms), "
+            f"shooting {steps['shooting_ms_median']:.2f} ms"
         )
-    failed = summary["nlp_warm_failures_same_pattern"] + summary["shooting_failures"]
-    if failed or (diff is not None and diff > args.agree):
-        sys.stdout.flush()
-        print(f"FAILED: {failed} failed solves, largest dl_A difference {diff:.2e} r_o", file=sys.stderr)
+        print(
+            f"speedup_vs_shooting {steps['speedup_vs_shooting']:.1f}, "
+            f"solve_speedup_vs_shooting {steps['solve_speedup_vs_shooting']:.1f}"
+        )
+        for p, b in steps["per_pattern"].items():
+            print(
+                f"  {p:<6} {b['states']:4d} states  NLP {b['nlp_ms_median']:.2f} ms  "
+                f"shooting {b['shooting_ms_median']:.2f} ms  x{b['speedup_vs_shooting']:.1f}"
+            )
+        for name, c in cycles.items():
+            print(
+                f"{name:<18} NLP {c['nlp_seconds']:.3f} s "
+                f"(first run {c['nlp_seconds_first_run_with_builds']:.2f} s)"
+                f"  shooting {c['shooting_seconds']:.2f} s  {c['solves_per_accepted_step']:.2f} solves/step"
+            )
+        for sub, c in commands.items():
+            print(
+                f"elastica-nlp {sub}: {c.get('wall_seconds', float('nan')):.1f} s, "
+                f"{c.get('peak_memory_mb', float('nan')):.0f} MB"
+            )
+    bad = (
+        steps["nlp_failures"]
+        + steps["shooting_failures"]
+        + sum(c["shooting_failures"] for c in cycles.values())
+    )
+    diff = max(
+        [steps["max_abs_dl_A_nlp_minus_shooting"] or 0.0]
+        + [c["max_abs_dl_shooting_minus_nlp"] for c in cycles.values()]
+    )
+    if bad or diff > args.agree or any(c.get("returncode") for c in commands.values()):
+        print(f"FAILED: {bad} failed solves, largest difference {diff:.2e} r_o", file=sys.stderr)
         return 1
     return 0
 

@@ -11,8 +11,12 @@ History: (a) and (b) were first recorded with the code before the refactor (c621
 kept (a) bit for bit and (b) bit for bit up to the first line -> point transition. (b) was recorded
 again after two named changes of issue 9 (the per-interval CVODES verification moves clearance roots
 by ~1e-10, and an event now reports the input of the equilibrium after it: a contact's onset refined
-on the contact branch rather than the free branch's clearance root, 1e-9 to 1e-8 apart); (a) is
-still the pre-refactor recording.
+on the contact branch rather than the free branch's clearance root, 1e-9 to 1e-8 apart), and once
+more after the event search of issue 9 (each root now iterated on the Hermite cubic of values and
+tangent slopes, or the secant without slopes, with Brent as the safeguard, instead of Brent from
+scratch: the located inputs moved by at most 6.6e-11, within the event tolerance 1e-10, and the
+rows after the first event by as much or, where the path is stiff, 2.7e-9 in F_A); (a) is still
+the pre-refactor recording.
 
     python tests/make_circle_guard.py   # only to re-record after a *named* fix changes the circle
 """

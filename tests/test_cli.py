@@ -352,6 +352,7 @@ def test_readme_says_which_commands_take_which_options(capsys):
     assert "every command takes `--psi-deg`" not in readme
     assert "`max-insertion`, `cycle` and `sinusoid` take `--psi-deg`" in readme
 
+
 @pytest.mark.parametrize(
     "psi, eta, mu_clamp, outcome",
     [

@@ -91,14 +91,23 @@ def test_paper_table(tmp_path, capsys) -> None:
 
 
 def test_benchmark(tmp_path, capsys) -> None:
-    rc = script_main("benchmark")(["--out", str(tmp_path), "--max-states", "2", "--no-cold", "-q"])
+    """The benchmark's JSON has the issue's keys, and its NLP and shooting answers agree (exit 0)."""
+    rc = script_main("benchmark")(["--quick", "--json", "-q", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert rc == 0, out
-    assert_written(tmp_path, "benchmark.json", "benchmark.csv")
-    s = json.loads((tmp_path / "benchmark.json").read_text())["summary"]
-    assert s["states"] == 2
-    assert s["nlp_warm_s"]["median"] > 0 and s["shooting_s"]["median"] > 0
-    assert "ratio of medians" in out
+    assert_written(tmp_path, "benchmark.json", "benchmark_steps.csv")
+    d = json.loads(out)
+    assert d == json.loads((tmp_path / "benchmark.json").read_text())
+    steps = d["steps"]
+    assert steps["states"] == 40 and steps["nlp_failures"] == 0 and steps["shooting_failures"] == 0
+    assert steps["max_abs_dl_A_nlp_minus_shooting"] < 1e-6
+    for p in ("none", "point", "line"):
+        b = steps["per_pattern"][p]
+        assert b["speedup_vs_shooting"] > 0 and b["solve_speedup_vs_shooting"] >= b["speedup_vs_shooting"]
+    c = d["cycles"]["fig5_push_mu0.5"]
+    assert c["located_events"] == 8 and c["solves_per_accepted_step"] >= 1.0
+    assert c["newton_solves"] + c["ipopt_solves"] >= c["solves"]  # a fallback is a second solve
+    assert d["peak_memory_mb"] > 0
 
 
 def test_explore_parameter_space(tmp_path, capsys) -> None:
