@@ -542,10 +542,17 @@ def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:
     """
     sh = ch.shape
     out = []
+    # the same points as one by one, in three vectorised calls per wall (the shape and every node;
+    # the local curves; their parabola vertices): a projection on a general wall costs a CasADi call
+    xs = np.concatenate([sh.x] + [st[1] for *_, st, _ in ch.pieces])
+    ys = np.concatenate([sh.y] + [st[2] for *_, st, _ in ch.pieces])
+    bounds = np.cumsum([sh.x.size] + [st.shape[1] for *_, st, _ in ch.pieces])
     for w in (Wall.OUTER, Wall.INNER):
-        best = float(np.min(channel.clearance(sh.x, sh.y, w)))
-        for _s0, _s1, s, st, n in ch.pieces:
-            gap = channel.clearance(st[1], st[2], w)
+        gaps = np.asarray(channel.clearance(xs, ys, w), dtype=float)
+        best = float(np.min(gaps[: bounds[0]]))
+        curves, spans = [], []
+        for i, (_s0, _s1, s, st, n) in enumerate(ch.pieces):
+            gap = gaps[bounds[i] : bounds[i + 1]]
             j = int(np.argmin(gap))
             hs = float(s[1] - s[0]) if s.size > 1 else 0.0
             if hs <= 0:
@@ -564,15 +571,25 @@ def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:
             lo = -hs if j > 0 else 0.0
             hi = hs if j < s.size - 1 else 0.0
             d = np.linspace(lo, hi, 65)
-            r = curve(d)
-            g = channel.clearance(r[0], r[1], w)
+            curves.append((curve, d))
+            spans.append(curve(d))
+        if not spans:
+            out.append(best)
+            continue
+        r = np.concatenate(spans, axis=1)
+        g_all = np.asarray(channel.clearance(r[0], r[1], w), dtype=float)
+        vertices = []
+        for k_piece, (curve, d) in enumerate(curves):
+            g = g_all[65 * k_piece : 65 * (k_piece + 1)]
             k = int(np.argmin(g))
             best = min(best, float(g[k]))
             if 0 < k < d.size - 1:
                 den = g[k - 1] - 2 * g[k] + g[k + 1]
                 if den > 0:  # the vertex of the parabola through the three smallest
-                    rv = curve([d[k] + 0.5 * (d[1] - d[0]) * (g[k - 1] - g[k + 1]) / den])
-                    best = min(best, float(channel.clearance(rv[0], rv[1], w)[0]))
+                    vertices.append(curve([d[k] + 0.5 * (d[1] - d[0]) * (g[k - 1] - g[k + 1]) / den]))
+        if vertices:
+            rv = np.concatenate(vertices, axis=1)
+            best = min(best, float(np.min(channel.clearance(rv[0], rv[1], w))))
         out.append(best)
     return out[0], out[1]
 

@@ -204,7 +204,7 @@ class Channel(ABC):
         u = us[idx]
         lo, hi = wall.u_range_for(self.p)
         for _ in range(4):
-            g = wall.geometry(u, self.p)
+            g = wall.geometry(u, self.p, derivatives=False)
             d = q - g.point
             t = np.stack([g.tx, g.ty])
             f = np.sum(d * t, axis=0)
@@ -212,7 +212,9 @@ class Channel(ABC):
             df = -g.speed + g.kappa * g.speed * np.sum(d * nl, axis=0)
             step = np.where(np.abs(df) > 1e-300, f / np.where(df == 0, 1.0, df), 0.0)
             u = np.clip(u - step, lo, hi)
-        g = wall.geometry(u, self.p)
+            if float(np.max(np.abs(step), initial=0.0)) <= 1e-15 * (hi - lo):
+                break  # converged (quadratically): the next correction is below rounding
+        g = wall.geometry(u, self.p, derivatives=False)
         gap = np.sum((q - g.point) * side_normal(g, side), axis=0)
         return u, gap
 

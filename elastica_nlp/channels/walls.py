@@ -105,8 +105,9 @@ class WallCurve(ABC):
         """Symbolic wall arc length w(u) in the running direction."""
 
     @abstractmethod
-    def geometry(self, u, p) -> WallGeometry:
-        """Numeric geometry at the parameter values ``u``."""
+    def geometry(self, u, p, *, derivatives: bool = True) -> WallGeometry:
+        """Numeric geometry at the parameter values ``u`` (``derivatives=False``: kappa' and kappa''
+        may be left out, as NaN, where that is cheaper)."""
 
     @abstractmethod
     def arc(self, u, p) -> np.ndarray:
@@ -235,15 +236,31 @@ class CurveWall(WallCurve):
         stacked = ca.Function("wall_all", [u, p], [ca.vertcat(*self._f(u, p))])
         return stacked.map(n)
 
-    def geometry(self, u, p) -> WallGeometry:
+    @functools.lru_cache(maxsize=32)  # noqa: B019 - as _mapped
+    def _mapped_first(self, n: int) -> ca.Function:
+        """x, y, tx, ty, kappa and speed (no curvature derivatives) at n parameter values at once."""
+        u = ca.SX.sym("u")
+        p = ca.SX.sym("p", self.n_params)
+        f = self._f(u, p)
+        stacked = ca.Function("wall_first", [u, p], [ca.vertcat(*f[:5], f[7])])
+        return stacked.map(n)
+
+    def geometry(self, u, p, *, derivatives: bool = True) -> WallGeometry:
+        """Numeric geometry at ``u``; ``derivatives=False`` skips kappa' and kappa'' (NaN), about
+        half the cost, for projections."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
         shape = u.shape
         flat = u.ravel()
         pv = np.asarray(p, dtype=float).reshape(-1)
         n = 1 << max(0, (flat.size - 1).bit_length())  # maps for powers of two, padded
         padded = np.concatenate([flat, np.full(n - flat.size, flat[0] if flat.size else 0.0)])
-        out = np.asarray(self._mapped(n)(padded[None, :], pv))[:, : flat.size]
-        return WallGeometry(u, *(row.reshape(shape) for row in out))
+        if derivatives:
+            out = np.asarray(self._mapped(n)(padded[None, :], pv))[:, : flat.size]
+            return WallGeometry(u, *(row.reshape(shape) for row in out))
+        out = np.asarray(self._mapped_first(n)(padded[None, :], pv))[:, : flat.size]
+        x, y, tx, ty, k, sp = (row.reshape(shape) for row in out)
+        nan = np.full(shape, np.nan)
+        return WallGeometry(u, x, y, tx, ty, k, nan, nan, sp)
 
     # -- line contact: the equations along the contact, integrated (multiple shooting) ---------------
     def line_unknowns(self, b) -> dict:
@@ -390,7 +407,7 @@ class ArcWall(WallCurve):
     def arc_sx(self, u, p):
         return -self._rho(p) * u
 
-    def geometry(self, u, p) -> WallGeometry:
+    def geometry(self, u, p, *, derivatives: bool = True) -> WallGeometry:
         u = np.atleast_1d(np.asarray(u, dtype=float))
         ox, oy = self._centre(p)
         rho = float(self._rho(p))
