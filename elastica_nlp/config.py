@@ -32,6 +32,16 @@ CONFIG_KEYS: dict[str, tuple[type, str]] = {
     "amplitude": (float, "r_o"),
     "cycles": (float, "cycles"),
     "steps_per_quarter": (int, "count"),
+    # the physical set-up and the inputs in physical units (elastica_nlp.cli_units)
+    "r_outer": (float, "m"),
+    "r_inner": (float, "m"),
+    "EI": (float, "N m^2"),
+    "youngs_modulus": (float, "Pa"),
+    "width": (float, "m"),
+    "thickness": (float, "m"),
+    "amplitude_mm": (float, "mm"),
+    "dF_N": (float, "N"),
+    "F_limit_N": (float, "N"),
 }
 
 

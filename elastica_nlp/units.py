@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,9 +24,27 @@ import numpy as np
 from elastica_nlp._validate import check_finite, check_positive
 from elastica_nlp.inputs import CircularChannel
 
-__all__ = ["PhysicalSetup", "PAPER_BENCH"]
+__all__ = ["PhysicalSetup", "PAPER_BENCH", "SI_QUANTITIES"]
 
 _EI_UNIT = "N·m²"
+
+#: Dimensionless quantities by name, and the physical unit :meth:`PhysicalSetup.si_fields` gives them
+#: (the suffix of the new key): lengths [r_o] in mm, forces [EI/r_o²] in N, energies (work of F_A)
+#: [EI/r_o] in mJ, moments [EI/r_o] in N·mm.
+SI_QUANTITIES: dict[str, str] = {
+    **dict.fromkeys(
+        ("dl", "dl_A", "dl_B", "dl_max", "s_B", "s_C", "s_D", "output_top", "output_valley", "amplitude",
+         "lost_motion", "travel", "reversal_input", "output_moves_at"),
+        "mm",
+    ),
+    **dict.fromkeys(
+        ("F_A", "F_max", "F_min", "F_A_max", "F_A_min", "R_C", "T_C", "R_D", "T_D", "Q_A", "P_B", "Q_B",
+         "dF", "F_limit"),
+        "N",
+    ),
+    **dict.fromkeys(("energy_dissipated", "input_work"), "mJ"),
+    "M_A": "Nmm",
+}  # fmt: skip
 
 
 _positive = check_positive
@@ -177,6 +196,53 @@ class PhysicalSetup:
     def distributed_to_newton_per_metre(self, q: Any) -> Any:
         """Dimensionless distributed force(s) ``q`` [-] to newtons per metre [N/m] (eq. (5))."""
         return _scaled("q", q, self.distributed_scale, "dimensionless distributed force, q / (EI/r_o³)")
+
+    def energy_to_millijoule(self, w: Any) -> Any:
+        """Dimensionless work or energy ``w`` [EI/r_o] to millijoules [mJ]."""
+        return _scaled("w", w, 1e3 * self.moment_scale, "dimensionless energy, energies / (EI/r_o)")
+
+    def si_fields(self, values: Mapping[str, Any]) -> dict:
+        """The physical values of the known quantities in ``values`` (see :data:`SI_QUANTITIES`).
+
+        Parameters
+        ----------
+        values : mapping
+            Dimensionless values by name (``{"dl_max": 0.174, "F_max": 3.63, "outcome": ...}``).
+            Names not in :data:`SI_QUANTITIES` are left out; a value None (does not apply, e.g.
+            no Delta_l_max) gives None.
+
+        Returns
+        -------
+        dict
+            ``{"dl_max_mm": 17.4, "F_max_N": 0.285}``: the name with the unit as suffix, in the
+            order of ``values``. Only r_o and EI enter (eq. (4)-(5)).
+        """
+        convert = {
+            "mm": self.length_to_mm,
+            "N": self.force_to_newton,
+            "mJ": self.energy_to_millijoule,
+            "Nmm": lambda m: 1e3 * self.moment_to_newton_metre(m),
+        }
+        out: dict = {}
+        for key, v in values.items():
+            unit = SI_QUANTITIES.get(key)
+            if unit is not None:
+                out[f"{key}_{unit}"] = None if v is None else float(convert[unit](v))
+        return out
+
+    def with_eta(self, eta: float) -> PhysicalSetup:
+        """The same outer radius and rod with the inner radius r_i = ``eta`` r_o (a sweep over eta)."""
+        eta = check_finite("eta", eta, "dimensionless, r_i/r_o")
+        return PhysicalSetup(r_o=self.r_o, r_i=eta * self.r_o, EI=self.EI)
+
+    def to_dict(self) -> dict:
+        """r_o [m], r_i [m], EI [N·m²] and the force scale EI/r_o² [N], for result files."""
+        return {
+            "r_outer_m": self.r_o,
+            "r_inner_m": self.r_i,
+            "EI_N_m2": self.EI,
+            "force_scale_N": self.force_scale,
+        }
 
     def channel(self, psi_deg: float) -> CircularChannel:
         """The dimensionless channel of this set-up with span angle ``psi_deg`` [deg], in (0, 180)."""
