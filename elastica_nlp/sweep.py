@@ -1,132 +1,557 @@
-"""Parameter sweeps (Liu & Chen 2012, Section 6, Figs 9-11), serial or in parallel processes.
+"""Parameter sweeps (Liu & Chen 2012, Section 6, Figs 9-11) on any executor, saved case by case.
 
-Each case is computed from scratch by :func:`~elastica_nlp.paths.max_insertion`, so a sweep gives
-the same numbers bit for bit whatever the number of workers and the order of completion.
-Results are saved as they arrive (atomically), so an interrupted sweep keeps what it had, and
-``resume=True`` computes only the cases not yet on disk.
+:func:`sweep` runs one kind of computation — the maximal insertion (``"max-insertion"``), a
+force-controlled load-unload cycle (``"cycle"``) or a sinusoidal input (``"sinusoid"``) — for
+every case of a list: a case sets any of the span angle ``psi_deg``, the radius ratio ``eta``, the
+aspect of an elliptic channel ``aspect``, a channel file or description ``channel``, the wall and
+clamp friction ``mu_wall`` and ``mu_clamp``, the ``direction`` (push or pull) or the sinusoid's
+``amplitude``; the others take their defaults (:data:`DEFAULTS`). :func:`grid_cases` builds the
+Cartesian product of value lists, :func:`zip_cases` pairs them element-wise.
+
+Each case is computed from scratch in a single call of its driver, so its row does not depend on
+where or after what it ran: a serial run, a process pool and a Dask cluster give the same rows,
+bit for bit, returned in the order of the cases. With ``out=FILE`` every finished case is on disk
+at once (:mod:`elastica_nlp.sweep_file`); ``resume=True`` keeps those rows and computes the rest.
+
+Examples
+--------
+>>> from elastica_nlp.sweep import grid_cases, sweep
+>>> cases = grid_cases(psi_deg=(120, 150, 165), mu_clamp=(0.3, 1.0))
+>>> rows = sweep(cases, run="max-insertion", workers=2, out="results/sweep.jsonl")  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import inspect
-import json
+import itertools
 import os
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
+import threading
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
-from ._validate import check_bool, check_callable, check_count, check_file_path, check_instance, describe
-from ._version import __version__
-from .checkpoint import check_libraries, identity, libraries
-from .inputs import CircularChannel, Friction
-from .io import write_json
-from .paths import max_insertion
+from ._validate import check_bool, check_count, check_file_path, check_instance, check_optional, describe
+from .channels import Channel, CircularChannel, EllipticChannel, channel_from_dict, load_channel
+from .checkpoint import identity
+from .equilibrium import EquilibriumError
+from .inputs import Discretisation, Friction, SolverOptions
+from .io import clean
+from .paths import load_unload, max_insertion, sinusoid, sinusoid_samples
+from .progress import Progress, as_progress
 from .stepper import StepperError
+from .sweep_file import SweepFile, sweep_info
+from .units import PhysicalSetup
 
-__all__ = ["sweep_max_insertion", "grid_cases", "sweep_info", "SWEEP_FORMAT"]
+__all__ = [
+    "CASE_KEYS",
+    "DEFAULTS",
+    "KINDS",
+    "SweepRun",
+    "columns",
+    "grid_cases",
+    "normalise_cases",
+    "run_case",
+    "sweep",
+    "sweep_info",
+    "sweep_max_insertion",
+    "zip_cases",
+]
 
-CASE_KEYS = ("psi_deg", "eta", "mu_wall", "mu_clamp", "direction")
+#: what a sweep can compute, and the driver of each
+KINDS = {"max-insertion": max_insertion, "cycle": load_unload, "sinusoid": sinusoid}
+#: the keys a case may set, in the order of :func:`grid_cases`
+CASE_KEYS = ("psi_deg", "eta", "aspect", "channel", "mu_wall", "mu_clamp", "direction", "amplitude")
+#: the value of a key a case does not set (aspect None: the paper's circular channel)
+DEFAULTS: dict[str, Any] = {
+    "psi_deg": 150.0,
+    "eta": 0.8,
+    "aspect": None,
+    "channel": None,
+    "mu_wall": 0.5,
+    "mu_clamp": 1.0,
+    "direction": "push",
+    "amplitude": 0.3,
+}
+#: case keys that only some kinds take
+_ONLY = {"direction": ("max-insertion", "cycle"), "amplitude": ("sinusoid",)}
 
-
-def grid_cases(
-    *,
-    psi_deg: Iterable[float] = (150.0,),
-    eta: Iterable[float] = (0.8,),
-    mu_wall: Iterable[float] = (0.5,),
-    mu_clamp: Iterable[float] = (1.0,),
-    direction: Iterable[str] = ("push",),
-) -> list[dict]:
-    """The Cartesian product of the given parameter values as a list of cases."""
-    for name, values in (
-        ("psi_deg", psi_deg), ("eta", eta), ("mu_wall", mu_wall), ("mu_clamp", mu_clamp),
-        ("direction", direction),
-    ):  # fmt: skip
-        if isinstance(values, (str, bytes, dict)) or not isinstance(values, Iterable):
-            raise TypeError(f"{name} must be an iterable of values, e.g. (150.0,), got {describe(values)}")
-    return [
-        {"psi_deg": p, "eta": e, "mu_wall": ml, "mu_clamp": mb, "direction": d}
-        for p in psi_deg
-        for e in eta
-        for ml in mu_wall
-        for mb in mu_clamp
-        for d in direction
-    ]
-
-
-def _run_case(case: dict) -> dict:
-    """One case; errors become a row with status 'error' (input errors are raised before)."""
-    row = {k: case[k] for k in CASE_KEYS}
-    ch = CircularChannel.from_degrees(case["psi_deg"], case["eta"])
-    fr = Friction(case["mu_wall"], case["mu_clamp"])
-    try:
-        m = max_insertion(ch, fr, direction=case["direction"])
-    except StepperError as exc:
-        row.update(status="error", kind=exc.kind, message=str(exc), dl_max=None, F_max=None, contact=None)
-        return row
-    row.update(
-        status="ok",
-        kind="",
-        message="",
-        dl_max=m.dl_max,
-        F_max=m.F_max,
-        contact=m.contact_at_protrusion,
-        threshold_mu_clamp=ch.clamp_threshold,
-    )
-    return row
+_CASE_COLUMNS = ["index", "channel", "channel_file", "psi_deg", "eta", "aspect", "mu_wall", "mu_clamp"]
+_RESULT_COLUMNS = {
+    "max-insertion": ["status", "outcome", "dl_max", "F_max", "contact"],
+    "cycle": ["status", "outcome", "dl_max", "F_max", "contact", "energy_dissipated"],
+    "sinusoid": ["status", "output_top", "output_valley", "lost_motion", "F_A_max", "F_A_min"],
+}
 
 
-SWEEP_FORMAT = "elastica_nlp.sweep/1"
+def columns(kind: str) -> list[str]:
+    """The columns of a row of a ``kind`` sweep (dimensionless; :func:`sweep` with ``units`` adds
+    the SI ones after them)."""
+    kind = _check_kind(kind)
+    own = ["direction"] if kind != "sinusoid" else ["amplitude"]
+    return [*_CASE_COLUMNS, *own, "threshold_mu_clamp", *_RESULT_COLUMNS[kind], "error_kind", "message"]
 
 
-def _settings() -> dict:
-    """What, beyond the cases, fixes a sweep's numbers: the driver and its defaults, the version."""
-    sig = inspect.signature(max_insertion)
-    fixed = ("channel", "friction", "direction", "progress", "checkpoint", "resume")
-    defaults = {k: identity(p.default) for k, p in sig.parameters.items() if k not in fixed}
-    return {"driver": "max_insertion", "defaults": defaults}
+def _check_kind(kind: object) -> str:
+    if kind not in KINDS:
+        raise ValueError(f"run kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+    return kind  # type: ignore[return-value]
 
 
-def _case_key(c: dict) -> str:
-    return json.dumps([identity(c[k]) for k in CASE_KEYS])
+@dataclass(frozen=True)
+class SweepRun:
+    """What every case of a sweep computes: the kind and the options shared by all cases.
 
+    Parameters
+    ----------
+    kind : str
+        ``"max-insertion"`` (:func:`~elastica_nlp.max_insertion`), ``"cycle"``
+        (:func:`~elastica_nlp.load_unload`) or ``"sinusoid"`` (:func:`~elastica_nlp.sinusoid`).
+    dF : float
+        Force increment [EI/r_o^2] of ``max-insertion`` and ``cycle``, > 0.
+    F_limit : float, optional
+        Cap on |F_A| [EI/r_o^2] of ``max-insertion`` and ``cycle`` (None: no cap).
+    cycles : float
+        Periods of a ``sinusoid``, > 0.
+    steps_per_quarter : int
+        Samples per quarter period of a ``sinusoid``, >= 1.
+    discretisation : Discretisation, optional
+        The grid (None: the default one).
+    options : SolverOptions, optional
+        Solver options (None: the defaults).
+    """
 
-def sweep_info(out: str | os.PathLike) -> dict | None:
-    """``{"cases": n, "rows": k, "complete": bool}`` of the sweep file ``out``, or None if there is no
-    readable sweep file there (e.g. to refuse replacing an unfinished sweep without resume)."""
-    try:
-        data = json.loads(Path(out).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return None
-    if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
-        return None
-    n, k = data.get("cases"), len(data["rows"])
-    return {"cases": n, "rows": k, "complete": bool(data.get("complete", k == n))}
+    kind: str = "max-insertion"
+    dF: float = 0.1
+    F_limit: float | None = None
+    cycles: float = 2.0
+    steps_per_quarter: int = 12
+    discretisation: Discretisation | None = None
+    options: SolverOptions | None = None
 
+    def __post_init__(self) -> None:
+        from .paths import _check_force_steps
 
-def _rows_on_disk(out: Path) -> dict[str, dict]:
-    """Rows of an earlier run of this sweep in ``out``, by case; checked to belong to it."""
-    where = f"sweep file {str(out)!r}"
-    try:
-        data = json.loads(out.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{where} cannot be read to resume: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != SWEEP_FORMAT:
-        fmt = data.get("format") if isinstance(data, dict) else None
-        raise ValueError(f"{where} has format {fmt!r}, expected {SWEEP_FORMAT!r}: it cannot be resumed")
-    if data.get("package_version") != __version__:
-        raise ValueError(
-            f"{where} was written by elastica_nlp {data.get('package_version')!r}, this is {__version__!r}: "
-            "its rows could differ from this version's; start the sweep afresh"
+        _check_kind(self.kind)
+        dF, F_limit = _check_force_steps(self.dF, self.F_limit)
+        object.__setattr__(self, "dF", dF)
+        object.__setattr__(self, "F_limit", F_limit)
+        sinusoid_samples(self.cycles, self.steps_per_quarter)  # checks both, with their units
+        object.__setattr__(self, "cycles", float(self.cycles))
+        object.__setattr__(
+            self, "steps_per_quarter", check_count("steps_per_quarter", self.steps_per_quarter, 1)
         )
-    check_libraries(where, data.get("libraries"))
-    if data.get("settings") != json.loads(json.dumps(_settings())):
-        raise ValueError(f"{where} was computed with other settings ({data.get('settings')!r:.200})")
-    rows = data.get("rows")
-    if not isinstance(rows, list) or not all(
-        isinstance(r, dict) and all(k in r for k in (*CASE_KEYS, "status")) for r in rows
-    ):
-        raise ValueError(f"{where} is damaged: 'rows' must be a list of rows with {', '.join(CASE_KEYS)}")
-    return {_case_key(r): r for r in rows}
+        check_optional("discretisation", self.discretisation, Discretisation)
+        check_optional("options", self.options, SolverOptions)
+
+    def driver_kwargs(self) -> dict:
+        """The driver's keyword arguments that every case shares."""
+        own = (
+            {"dF": self.dF, "F_limit": self.F_limit}
+            if self.kind != "sinusoid"
+            else {"cycles": self.cycles, "steps_per_quarter": self.steps_per_quarter}
+        )
+        return {**own, "discretisation": self.discretisation, "options": self.options}
+
+    def to_dict(self) -> dict:
+        """JSON-ready identity of the run (in the sweep file's header)."""
+        return {"kind": self.kind, **{k: identity(v) for k, v in self.driver_kwargs().items()}}
+
+
+# -- cases ---------------------------------------------------------------------------------------------
+def _value_lists(values: dict) -> dict[str, list]:
+    out = {}
+    for name in CASE_KEYS:
+        if name not in values or values[name] is None:
+            continue
+        v = values[name]
+        if isinstance(v, (str, bytes, dict, os.PathLike)) or not isinstance(v, Iterable):
+            raise TypeError(f"{name} must be an iterable of values, e.g. (150.0,), got {describe(v)}")
+        out[name] = list(v)
+        if not out[name]:
+            raise ValueError(f"{name} must have at least one value, got an empty {type(v).__name__}")
+    unknown = set(values) - set(CASE_KEYS)
+    if unknown:
+        raise TypeError(
+            f"unknown case key(s) {', '.join(sorted(unknown))}; a case takes {', '.join(CASE_KEYS)}"
+        )
+    return out
+
+
+def grid_cases(**values: Iterable | None) -> list[dict]:
+    """The Cartesian product of value lists, as a list of cases.
+
+    Parameters
+    ----------
+    **values : iterable
+        Any of :data:`CASE_KEYS` with the values to sweep, e.g. ``psi_deg=(120, 150)`` [deg],
+        ``eta=(0.7, 0.8)`` [-], ``aspect=(0.9, 1.1)`` [-], ``channel=("a.toml", "b.toml")``,
+        ``mu_wall``, ``mu_clamp`` [-], ``direction=("push", "pull")``, ``amplitude`` [r_o]. A
+        key left out (or None) takes its default in :func:`sweep`.
+
+    Returns
+    -------
+    list of dict
+        One dict per combination, the last key varying fastest (keys in :data:`CASE_KEYS` order).
+    """
+    lists = _value_lists(values)
+    names = list(lists)
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*lists.values())]
+
+
+def zip_cases(**values: Iterable | None) -> list[dict]:
+    """Cases from value lists paired element-wise: the i-th case takes the i-th value of every list;
+    a list of one value is used for every case. Keys as :func:`grid_cases`.
+
+    Raises
+    ------
+    ValueError
+        Lists of different lengths (other than 1).
+    """
+    lists = _value_lists(values)
+    n = max((len(v) for v in lists.values()), default=0)
+    bad = {k: len(v) for k, v in lists.items() if len(v) not in (1, n)}
+    if bad:
+        raise ValueError(
+            f"paired value lists must all have {n} values (or one), got "
+            + ", ".join(f"{k}: {m}" for k, m in bad.items())
+        )
+    return [{k: v[i if len(v) > 1 else 0] for k, v in lists.items()} for i in range(n)]
+
+
+def _channel_of(case: Mapping, where: str) -> tuple[Channel, str | None]:
+    """The channel a case describes, and the file it names (if any)."""
+    ch = case.get("channel")
+    if ch is None:
+        psi, eta = case.get("psi_deg", DEFAULTS["psi_deg"]), case.get("eta", DEFAULTS["eta"])
+        if case.get("aspect") is None:
+            return CircularChannel.from_degrees(psi, eta), None
+        return EllipticChannel(psi, eta, case["aspect"]), None
+    clash = [k for k in ("psi_deg", "eta", "aspect") if case.get(k) is not None]
+    if clash:
+        raise ValueError(f"{where}: give the channel either as 'channel' or by {', '.join(clash)}, not both")
+    if isinstance(ch, (str, os.PathLike)):
+        check_file_path(f"{where}: channel", ch)
+        return load_channel(ch), os.fspath(ch)
+    if isinstance(ch, Channel):
+        return ch, None
+    if isinstance(ch, Mapping):
+        return channel_from_dict(dict(ch)), None
+    raise TypeError(f"{where}: channel must be a TOML file path, a dict or a Channel, got {describe(ch)}")
+
+
+def normalise_cases(cases: Sequence[Mapping], kind: str) -> list[dict]:
+    """Validated canonical cases: the channel as its description, friction and the kind's own key.
+
+    Every case is checked here, before any computation (a bad value raises ``ValueError`` naming
+    the case and the value); the canonical form is what the workers rebuild the case from and
+    what identifies it in a sweep file.
+
+    Returns
+    -------
+    list of dict
+        ``{"channel": channel.to_dict(), "channel_file": str or None, "mu_wall", "mu_clamp",
+        "direction" | "amplitude"}`` per case, plain JSON-ready values.
+    """
+    kind = _check_kind(kind)
+    if isinstance(cases, (str, bytes, Mapping)) or not isinstance(cases, Sequence):
+        raise TypeError(f"cases must be a list of dicts (e.g. from grid_cases), got {describe(cases)}")
+    out = []
+    for i, c in enumerate(cases):
+        where = f"cases[{i}]"
+        check_instance(where, c, Mapping, f"a dict with keys among {', '.join(CASE_KEYS)}")
+        unknown = sorted(set(c) - set(CASE_KEYS))
+        if unknown:
+            raise ValueError(
+                f"{where}: unknown key(s) {', '.join(map(str, unknown))}; a case takes {', '.join(CASE_KEYS)}"
+            )
+        for key, kinds in _ONLY.items():
+            if c.get(key) is not None and kind not in kinds:
+                raise ValueError(
+                    f"{where}: {key} does not apply to a {kind} sweep (only to {' and '.join(kinds)})"
+                )
+        channel, file = _channel_of(c, where)
+        try:
+            record = channel.to_dict()
+        except ValueError as exc:  # a channel of Python callables has no description to send or save
+            raise ValueError(
+                f"{where}: this channel cannot be swept ({exc}); give it as a TOML file or dict"
+            ) from None
+        fr = Friction(c.get("mu_wall", DEFAULTS["mu_wall"]), c.get("mu_clamp", DEFAULTS["mu_clamp"]))
+        canon: dict = {
+            "channel": record,
+            "channel_file": file,
+            "mu_wall": fr.mu_wall,
+            "mu_clamp": fr.mu_clamp,
+        }
+        if kind == "sinusoid":
+            from .paths import sinusoid_input
+
+            a = c.get("amplitude", DEFAULTS["amplitude"])
+            sinusoid_input(a, 1.0, 1)  # checks the amplitude [r_o] > 0
+            canon["amplitude"] = float(a)
+        else:
+            d = c.get("direction", DEFAULTS["direction"])
+            if d not in ("push", "pull"):
+                raise ValueError(f"{where}: direction must be 'push' or 'pull', got {d!r}")
+            canon["direction"] = d
+        out.append(clean(canon))
+    return out
+
+
+# -- one case ------------------------------------------------------------------------------------------
+#: CasADi Functions, Ipopt and its MUMPS linear solver are not thread-safe, and the NLPs are cached
+#: per process: cases in threads of one process (a thread pool, Dask workers with several threads)
+#: run one at a time. Processes each have their own lock and run in parallel.
+_CASE_LOCK = threading.Lock()
+
+
+def run_case(task: dict) -> dict:
+    """Compute one case: ``task = {"index": i, "run": SweepRun, "case": canonical case}``.
+
+    Module-level and with plain arguments, so that any executor can send it to another process
+    or machine. The channel is rebuilt from its description (in every executor alike, so the
+    numbers do not depend on where it runs). A documented failure of the computation
+    (:class:`StepperError`, :class:`EquilibriumError`) becomes a row with ``status = "error"``,
+    its ``error_kind`` and ``message``; anything else (a bug) is raised.
+    """
+    run: SweepRun = task["run"]
+    case = task["case"]
+    channel = channel_from_dict(dict(case["channel"]))
+    friction = Friction(case["mu_wall"], case["mu_clamp"])
+    rec = case["channel"]
+    row: dict = {
+        "index": task["index"],
+        "channel": channel.kind,
+        "channel_file": case["channel_file"],
+        "psi_deg": rec.get("psi_deg"),
+        "eta": rec.get("eta"),
+        "aspect": rec.get("aspect"),
+        "mu_wall": case["mu_wall"],
+        "mu_clamp": case["mu_clamp"],
+    }
+    row.update(
+        {"direction": case["direction"]} if run.kind != "sinusoid" else {"amplitude": case["amplitude"]}
+    )
+    row["threshold_mu_clamp"] = channel.clamp_threshold
+    row.update(dict.fromkeys(_RESULT_COLUMNS[run.kind]))
+    row.update(error_kind=None, message=None)
+    with _CASE_LOCK:
+        try:
+            row.update(_compute(run, channel, friction, case))
+        except (StepperError, EquilibriumError) as exc:
+            row.update(status="error", error_kind=getattr(exc, "kind", type(exc).__name__), message=str(exc))
+    return clean(row)
+
+
+def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) -> dict:
+    kw = run.driver_kwargs()
+    if run.kind == "max-insertion":
+        m = max_insertion(channel, friction, direction=case["direction"], **kw)
+        return {
+            "status": "ok",
+            "outcome": m.outcome,
+            "dl_max": m.dl_max,
+            "F_max": m.F_max,
+            "contact": m.contact_at_protrusion,
+        }
+    if run.kind == "cycle":
+        p = load_unload(channel, friction, direction=case["direction"], **kw)
+        at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
+        slips = p.meta["outcome"] == "slips"
+        return {
+            "status": "ok",
+            "outcome": p.meta["outcome"],
+            "dl_max": abs(p.meta["dl_max"]) if slips else None,
+            "F_max": p.meta["F_max"],
+            "contact": at_max.pattern.contact.value if (slips and at_max is not None) else "none",
+            "energy_dissipated": p.input_work,
+        }
+    p = sinusoid(channel, friction, amplitude=case["amplitude"], **kw)
+    s = p.summary()
+    lost = s["lost_motion"]
+    F = p.column("F_A")
+    return {
+        "status": "ok",
+        "output_top": s["output_top"],
+        "output_valley": s["output_valley"],
+        "lost_motion": lost[0]["travel"] if lost else None,
+        "F_A_max": float(F.max()),
+        "F_A_min": float(F.min()),
+    }
+
+
+def _settings(run: SweepRun) -> dict:
+    """What, beyond the cases, fixes a sweep's numbers: the run, and the defaults of its driver's
+    other arguments (a changed default must not pass for the same sweep)."""
+    sig = inspect.signature(KINDS[run.kind])
+    fixed = {"channel", "friction", "direction", "amplitude", "progress", "on_step", "checkpoint", "resume"}
+    fixed |= set(run.driver_kwargs())
+    defaults = {k: identity(p.default) for k, p in sig.parameters.items() if k not in fixed}
+    return {"run": run.to_dict(), "driver_defaults": defaults}
+
+
+def _describe(row: dict, kind: str) -> str:
+    where = (
+        f"psi={row['psi_deg']:g} eta={row['eta']:g}" + (f" aspect={row['aspect']:g}" if row["aspect"] else "")
+        if row["psi_deg"] is not None
+        else f"{row['channel']} {row['channel_file'] or ''}".strip()
+    )
+    own = f"a={row['amplitude']:g}" if kind == "sinusoid" else row["direction"]
+    head = f"{own} {where} mu_l={row['mu_wall']:g} mu_B={row['mu_clamp']:g}"
+    if row["status"] != "ok":
+        return f"{head}: error ({row['error_kind']})"
+    if kind == "sinusoid":
+        return f"{head}: output top {row['output_top']:.6f}, valley {row['output_valley']:.6f}"
+    dl = "none" if row["dl_max"] is None else f"{row['dl_max']:.6f}"
+    return f"{head}: dl_max={dl} ({row['outcome']})"
+
+
+# -- execution -----------------------------------------------------------------------------------------
+def _drain(executor: cf.Executor, tasks: list[dict], done: Callable[[int, dict], None]) -> None:
+    """Submit every task, and hand each row over as soon as it is finished (in any order)."""
+    futures = {executor.submit(run_case, t): t["index"] for t in tasks}
+    try:
+        for f in cf.as_completed(futures):
+            done(futures[f], f.result())
+    finally:
+        for f in futures:  # a stop or an error: do not start what is left
+            f.cancel()
+
+
+def sweep(
+    cases: Sequence[Mapping],
+    *,
+    run: SweepRun | str = "max-insertion",
+    workers: int | None = None,
+    executor: cf.Executor | None = None,
+    client: Any = None,
+    out: str | os.PathLike | None = None,
+    resume: bool = False,
+    progress: Callable[[str], None] | Progress | None = None,
+    units: PhysicalSetup | None = None,
+) -> list[dict]:
+    """Run every case, on all local cores, an executor or a Dask cluster; rows in case order.
+
+    Parameters
+    ----------
+    cases : list of dict
+        The cases (:func:`grid_cases`, :func:`zip_cases`, or your own dicts with keys of
+        :data:`CASE_KEYS`; a key left out takes :data:`DEFAULTS`). ``channel`` may name a TOML
+        file or give a dict (:func:`~elastica_nlp.channels.channel_from_dict`) instead of
+        ``psi_deg``/``eta``/``aspect``; ``aspect`` makes the channel elliptic.
+    run : SweepRun or str
+        What to compute (a kind name takes the defaults of :class:`SweepRun`).
+    workers : int, optional
+        Local processes (default ``os.cpu_count()``; 1: serially in this process). Not with
+        ``executor`` or ``client``.
+    executor : concurrent.futures.Executor, optional
+        Run the cases here instead (a ``ProcessPoolExecutor`` of yours, an MPI pool, ...). It is
+        not shut down. In a thread pool the cases run one at a time (the solvers are not
+        thread-safe).
+    client : dask.distributed.Client, optional
+        Run the cases on this Dask cluster (``pip install 'elastica_nlp[dask]'``), through
+        ``client.get_executor()``; give workers one thread each for parallel cases.
+    out : path, optional
+        Sweep file (JSON Lines, :mod:`elastica_nlp.sweep_file`): every finished case is written
+        and flushed to disk at once.
+    resume : bool
+        Keep the rows in ``out`` of these cases (same package and library versions and run) and
+        compute only the others; the rows are those of an uninterrupted run, bit for bit.
+    progress : callable or Progress, optional
+        Called with one line of text per finished case (and a note on resume); a
+        :class:`~elastica_nlp.progress.Progress` also counts the cases on its bar.
+    units : PhysicalSetup, optional
+        Add the rows' values in SI (``dl_max_mm``, ``F_max_N``, ``energy_dissipated_mJ``,
+        ``output_top_mm``, ...; :meth:`~elastica_nlp.units.PhysicalSetup.si_fields`). Only its
+        r_o [m] and EI [N m^2] enter (each case keeps its own eta). The file holds the
+        dimensionless rows.
+
+    Returns
+    -------
+    list of dict
+        One row per case, in the order of ``cases``, with the keys :func:`columns` (and the SI
+        ones with ``units``): the case, ``threshold_mu_clamp`` (below it B slips at once),
+        ``status`` ("ok" or "error"), the results of the kind, ``error_kind`` and ``message``.
+        Plain Python numbers and strings; None where a value does not apply.
+
+    Raises
+    ------
+    ValueError, TypeError
+        A bad case or option, before any computation; a sweep file of another run on resume.
+    """
+    run = SweepRun(kind=run) if isinstance(run, str) else check_instance("run", run, SweepRun)
+    canon = normalise_cases(cases, run.kind)
+    given = [
+        name
+        for name, v in (("workers", workers), ("executor", executor), ("client", client))
+        if v is not None
+    ]
+    if len(given) > 1:
+        raise ValueError(f"give at most one of workers, executor and client, got {' and '.join(given)}")
+    workers = (os.cpu_count() or 1) if workers is None else check_count("workers", workers, 1)
+    check_optional("executor", executor, cf.Executor, "e.g. concurrent.futures.ProcessPoolExecutor")
+    if client is not None and not callable(getattr(client, "get_executor", None)):
+        raise TypeError(f"client must be a dask.distributed.Client, got {describe(client)}")
+    check_optional("units", units, PhysicalSetup)
+    resume = check_bool("resume", resume)
+    report = as_progress(progress)
+    if out is None and resume:
+        raise ValueError("resume=True needs out=FILE, the sweep file of the run to continue")
+    rows: list[dict | None] = [None] * len(canon)
+    file = (
+        None if out is None else SweepFile(check_file_path("out", out), _settings(run), canon, resume=resume)
+    )
+    try:
+        if file is not None:
+            for i, r in file.kept.items():
+                rows[i] = r
+        if report is not None:
+            report.set_total(len(canon))
+            if resume:
+                k = sum(r is not None for r in rows)
+                report.note(f"resuming {out}: {k} of {len(canon)} cases on disk")
+                report.advance(k)
+
+        def done(i: int, row: dict) -> None:
+            rows[i] = row
+            if file is not None:
+                file.append(i, row)  # on disk before anything else happens
+            if report is not None:
+                n = sum(r is not None for r in rows)
+                line = f"[{n}/{len(canon)}] {_describe(row, run.kind)}"
+                report(line)
+                report.advance(state=line)
+
+        tasks = [{"index": i, "run": run, "case": c} for i, c in enumerate(canon) if rows[i] is None]
+        if client is not None:
+            _drain(client.get_executor(pure=False), tasks, done)
+        elif executor is not None:
+            _drain(executor, tasks, done)
+        elif workers == 1 or len(tasks) <= 1:
+            for t in tasks:
+                done(t["index"], run_case(t))
+        else:
+            pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+            try:
+                _drain(pool, tasks, done)
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        if file is not None:
+            file.close()
+    result = [r for r in rows if r is not None]
+    if units is not None:
+        result = [{**r, **_si(r, units)} for r in result]
+    return result
+
+
+def _si(row: dict, units: PhysicalSetup) -> dict:
+    own = {
+        k: row[k] for k in ("amplitude", *_RESULT_COLUMNS["cycle"], *_RESULT_COLUMNS["sinusoid"]) if k in row
+    }
+    setup = units.with_eta(row["eta"]) if row.get("eta") is not None else units
+    return setup.si_fields(own)
 
 
 def sweep_max_insertion(
@@ -137,92 +562,10 @@ def sweep_max_insertion(
     progress: Callable[[str], None] | None = None,
     resume: bool = False,
 ) -> list[dict]:
-    """Delta_l_max for every case (keys psi_deg, eta, mu_wall, mu_clamp, direction).
+    """Delta_l_max for every case: :func:`sweep` with ``run="max-insertion"``, serial by default.
 
-    Parameters
-    ----------
-    cases : list of dict
-        The cases, e.g. from :func:`grid_cases`.
-    workers : int
-        Processes to use (1: serial, in this process).
-    out : path, optional
-        JSON file rewritten atomically after every finished case (partial results survive);
-        format ``elastica_nlp.sweep/1``: ``{"format", "package_version", "libraries", "settings",
-        "cases", "complete", "rows"}``, the rows in the order of ``cases``.
-    progress : callable, optional
-        Called with one line of text per finished case.
-    resume : bool
-        Keep the rows already in ``out`` (from a stopped run of the same sweep, same package and
-        library versions and settings) and compute only the missing cases. The rows returned and saved
-        are those of an uninterrupted run, bit for bit (each case is computed from scratch,
-        whatever ran before it).
-
-    Returns
-    -------
-    list of dict
-        One row per case, in the order of ``cases``: the case's keys, ``status`` ("ok" or
-        "error"), ``kind``, ``message``, ``dl_max``, ``F_max``, ``contact`` and, for "ok",
-        ``threshold_mu_clamp`` = cot(psi/2).
+    Kept for the scripts written before :func:`sweep`; the rows and the sweep file are
+    :func:`sweep`'s (keys psi_deg, eta, mu_wall, mu_clamp, direction, status, dl_max, F_max,
+    contact, threshold_mu_clamp, ...).
     """
-    if isinstance(cases, (str, bytes, dict)) or not isinstance(cases, Sequence):
-        raise TypeError(f"cases must be a list of dicts (e.g. from grid_cases), got {describe(cases)}")
-    for i, c in enumerate(cases):
-        check_instance(f"cases[{i}]", c, dict, f"keys {', '.join(CASE_KEYS)}")
-        missing = [k for k in CASE_KEYS if k not in c]
-        if missing:
-            raise ValueError(f"sweep case {c!r} lacks {', '.join(missing)}")
-        CircularChannel.from_degrees(c["psi_deg"], c["eta"])  # validate before any work
-        Friction(c["mu_wall"], c["mu_clamp"])
-        if c["direction"] not in ("push", "pull"):
-            raise ValueError(f"cases[{i}]: direction must be 'push' or 'pull', got {c['direction']!r}")
-    workers = check_count("workers", workers, 1)
-    check_callable("progress", progress)
-    resume = check_bool("resume", resume)
-    if out is not None:
-        out = Path(check_file_path("out", out))
-    elif resume:
-        raise ValueError("resume=True needs out=FILE, the sweep file of the run to continue")
-    rows: list[dict | None] = [None] * len(cases)
-    if resume and out is not None and out.exists():
-        on_disk = _rows_on_disk(out)
-        rows = [on_disk.get(_case_key(c)) for c in cases]
-        if progress:
-            progress(f"resuming {out}: {sum(r is not None for r in rows)} of {len(cases)} cases on disk")
-    settings = _settings()
-
-    def save() -> None:
-        if out is not None:
-            done_rows = [r for r in rows if r is not None]
-            write_json(
-                out,
-                {
-                    "format": SWEEP_FORMAT,
-                    "package_version": __version__,
-                    "libraries": libraries(),
-                    "settings": settings,
-                    "cases": len(cases),
-                    "complete": len(done_rows) == len(cases),
-                    "rows": done_rows,
-                },
-            )
-
-    def done(i: int, row: dict) -> None:
-        rows[i] = row
-        save()
-        if progress:
-            n = sum(r is not None for r in rows)
-            progress(
-                f"[{n}/{len(cases)}] {row['direction']} psi={row['psi_deg']:g} eta={row['eta']:g} "
-                f"mu_l={row['mu_wall']:g} mu_B={row['mu_clamp']:g}: dl_max={row['dl_max']}"
-            )
-
-    todo = [i for i, r in enumerate(rows) if r is None]
-    save()  # a resumed file keeps only the rows of these cases, in their order
-    if workers == 1:
-        for i in todo:
-            done(i, _run_case(cases[i]))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for i, row in zip(todo, pool.map(_run_case, [cases[i] for i in todo]), strict=True):
-                done(i, row)
-    return [r for r in rows if r is not None]
+    return sweep(cases, run="max-insertion", workers=workers, out=out, progress=progress, resume=resume)

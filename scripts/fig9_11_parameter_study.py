@@ -6,7 +6,7 @@ eta = 0.7, 0.8, 0.9; Fig. 11: eta = 0.8, psi = 150 deg, mu_l = 0, 0.25, 0.5, 0.7
 black dot of the figures, where protrusion starts) and a value just below it (to bracket the
 onset), plus the two cases quoted in the text (psi = 120 and 165 deg at mu_B = 0.3). Cases shared
 by several figures are computed once, in parallel processes (``--workers``); the raw sweep is
-saved as it goes to fig9_11_sweep.json; after a stop, ``--resume`` computes only the cases not in it.
+saved case by case to fig9_11_sweep.jsonl; after a stop, ``--resume`` computes only the cases not in it.
 
 Writes fig9_11_parameter_study.{png,csv,json} and prints the checks against the paper:
 (a) psi = 120 deg, mu_B = 0.3: no Delta_l_max; (b) psi = 165 deg, mu_B = 0.3: 0.159 with point
@@ -319,7 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--resume",
         action="store_true",
-        help="keep the cases already in OUT/fig9_11_sweep.json (from a stopped run) and compute the rest",
+        help="keep the cases already in OUT/fig9_11_sweep.jsonl (from a stopped run) and compute the rest",
     )
     args = ap.parse_args(argv)
     if args.points < 1:
@@ -328,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error(f"--mu-max must be a positive number [-], got {args.mu_max}")
     if args.workers < 1:
         ap.error(f"--workers must be >= 1 [count], got {args.workers}")
-    sweep_file = args.out / "fig9_11_sweep.json"
+    sweep_file = args.out / "fig9_11_sweep.jsonl"
     info = sweep_info(sweep_file)
     if not args.resume and info is not None and not info["complete"]:
         ap.error(
@@ -420,7 +420,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "exit_ok": ok_a and ok_b,
             "workers": args.workers,
             "units": {**UNITS, "dl_max": "r_o", "mu": "dimensionless"},
-            "files": [f"{stem}.csv", f"{stem}.json", str(png), str(args.out / "fig9_11_sweep.json")],
+            "files": [f"{stem}.csv", f"{stem}.json", str(png), str(args.out / "fig9_11_sweep.jsonl")],
         },
     )
 
@@ -470,7 +470,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
     print(
         f"\n{len(cases)} cases in {t_sweep:.1f} s with {args.workers} worker(s) ({t_total:.1f} s in all); "
-        f"wrote {stem}.{{png,csv,json}} and {args.out / 'fig9_11_sweep.json'}"
+        f"wrote {stem}.{{png,csv,json}} and {args.out / 'fig9_11_sweep.jsonl'}"
     )
     if not (ok_a and ok_b):
         print(

@@ -30,8 +30,9 @@ def test_fig9_small(tmp_path, capsys) -> None:
         rows = list(csv.DictReader(f))
     assert len(rows) == summary["cases"] > 0
     assert {r["status"] for r in rows} == {"ok"}
-    sweep = json.loads((tmp_path / "fig9_11_sweep.json").read_text())
-    assert len(sweep["rows"]) == summary["cases"]
+    lines = [json.loads(x) for x in (tmp_path / "fig9_11_sweep.jsonl").read_text().splitlines()]
+    assert lines[0]["record"] == "header" and len(lines[0]["cases"]) == summary["cases"]
+    assert sorted(x["index"] for x in lines[1:]) == list(range(summary["cases"]))  # one row per case
     assert "(a) psi = 120 deg" in out and "(b) psi = 165 deg" in out and "ok" in out
     # resumed, a complete sweep computes nothing and writes the same results
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix in (".csv", ".json")}

@@ -68,12 +68,12 @@ def test_sweep_serial_and_parallel_bit_identical(tmp_path):
     """The same inputs give the same numbers bit for bit, run twice, serially or in 2 processes;
     and the sweep file is there after the run (saved as it went)."""
     cases = grid_cases(psi_deg=(120.0, 165.0), mu_clamp=(0.3, 1.0))
-    a = sweep_max_insertion(cases, workers=1, out=tmp_path / "a.json")
-    b = sweep_max_insertion(cases, workers=2, out=tmp_path / "b.json")
+    a = sweep_max_insertion(cases, workers=1, out=tmp_path / "a.jsonl")
+    b = sweep_max_insertion(cases, workers=2, out=tmp_path / "b.jsonl")
     c = sweep_max_insertion(cases, workers=1)
     assert a == b == c
-    saved = json.loads((tmp_path / "b.json").read_text())
-    assert saved["rows"] == json.loads(json.dumps(a))
+    saved = [json.loads(x) for x in (tmp_path / "b.jsonl").read_text().splitlines()[1:]]
+    assert sorted((x["row"] for x in saved), key=lambda r: r["index"]) == json.loads(json.dumps(a))
     # Fig. 9: psi = 120 deg, mu_B = 0.3 has no maximal insertion; psi = 165 deg has 0.159
     by = {(r["psi_deg"], r["mu_clamp"]): r for r in a}
     assert by[(120.0, 0.3)]["dl_max"] is None
@@ -85,8 +85,8 @@ def test_sweep_rejects_bad_cases():
         sweep_max_insertion(
             [{"psi_deg": 150, "eta": 1.2, "mu_wall": 0.5, "mu_clamp": 1, "direction": "push"}]
         )
-    with pytest.raises(ValueError, match="lacks"):
-        sweep_max_insertion([{"psi_deg": 150}])
+    with pytest.raises(ValueError, match=r"cases\[0\]: unknown key\(s\) psi"):
+        sweep_max_insertion([{"psi": 150}])  # a key left out takes its default, a misspelt one is refused
     with pytest.raises(ValueError, match="workers"):
         sweep_max_insertion([], workers=0)
 
