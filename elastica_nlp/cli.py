@@ -34,13 +34,24 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path as FsPath
 
+from . import cli_sweep
 from ._validate import check_count, check_positive
 from ._version import __version__
 from .channels import Channel, CircularChannel, load_channel
 from .checkpoint import checkpoint_info
+from .cli_units import (
+    add_si_columns,
+    add_si_input,
+    add_si_options,
+    apply_si_geometry,
+    physical_setup,
+    resolve_si_inputs,
+    si_report,
+    si_text,
+)
 from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
@@ -57,13 +68,13 @@ from .paper import (
 )
 from .paths import Path, load_unload, max_insertion, sinusoid, sinusoid_samples
 from .patterns import Contact, Control
+from .progress import Progress, progress_bar, resolve_mode
 from .stepper import StepperError
-from .units import PAPER_BENCH
+from .units import PAPER_BENCH, PhysicalSetup
 
 __all__ = ["main", "build_parser"]
 
 PROG = "elastica-nlp"
-Progress = Callable[[str], None] | None
 
 
 class _UsageError(Exception):
@@ -107,7 +118,12 @@ def _add_numerics(p: argparse.ArgumentParser) -> None:
         default=None,
         help=f"RK4 steps per shooting interval, 1..{MAX_SUBSTEPS} (default {Discretisation().substeps})",
     )
-    g.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    g.add_argument("--quiet", "-q", action="store_true", help="nothing on stderr but errors")
+    g.add_argument(
+        "--verbose",
+        action="store_true",
+        help="a line per equilibrium on stderr instead of the progress bar (shown on a terminal only)",
+    )
 
 
 def _add_physics(p: argparse.ArgumentParser) -> None:
@@ -139,12 +155,7 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
         help="JSON file with any of these options by name (psi_deg, eta, mu_wall, mu_clamp, ...); "
         "options given on the command line win",
     )
-    g.add_argument(
-        "--bench",
-        action="store_true",
-        help="also give mm, N and mJ for the paper's bench (r_o = 10 cm, r_i = 8 cm, EI = 7.86e-4 N m^2; "
-        "needs --eta 0.8)",
-    )
+    add_si_options(p)
     _add_numerics(p)
 
 
@@ -153,8 +164,10 @@ def _add_force(p: argparse.ArgumentParser) -> None:
         "--direction", choices=("push", "pull"), default="push", help="push: compression, pull: tension"
     )
     p.add_argument(
-        "--dF", type=float, default=0.1, help="force increment [EI/r_o^2] (default 0.1, as the paper)"
+        "--dF", type=float, default=None, help="force increment [EI/r_o^2] (default 0.1, as the paper)"
     )
+    add_si_input(p, "dF_N")
+    add_si_input(p, "F_limit_N")
     p.add_argument(
         "--F-limit",
         type=float,
@@ -218,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Displacement-controlled sinusoidal input at A; the output end B lags behind. Every "
         "reversal (t = 1/4, 3/4, ...) up to --cycles and the end point t = cycles are samples.",
     )
-    p.add_argument("--amplitude", type=float, default=0.3, help="input amplitude a [r_o] (default 0.3)")
+    p.add_argument("--amplitude", type=float, default=None, help="input amplitude a [r_o] (default 0.3)")
+    add_si_input(p, "amplitude_mm")
     p.add_argument("--cycles", type=float, default=2.0, help="number of periods, > 0 (default 2)")
     p.add_argument(
         "--steps-per-quarter", type=int, default=12, help="samples per quarter period (default 12)"
@@ -258,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     _add_numerics(p)
     p.set_defaults(func=_cmd_paper)
+    cli_sweep.add_parser(sub)
     return parser
 
 
@@ -273,16 +288,14 @@ def _options(parser: argparse.ArgumentParser, command: str) -> dict[str, str]:
 
 
 # -- helpers ---------------------------------------------------------------------------------
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 def _disc(args) -> Discretisation | None:
     kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
     return Discretisation(**kw) if kw else None
 
 
-def _inputs(args) -> tuple[Channel, Friction, Discretisation | None]:
+def _inputs(args) -> tuple[Channel, Friction, Discretisation | None, PhysicalSetup | None]:
+    """Channel, friction, grid and physical set-up (None: dimensionless) of a path command."""
+    apply_si_geometry(args, channel_file=args.channel is not None)
     if args.channel is not None:
         if args.psi_deg is not None or args.eta is not None:
             raise ValueError(
@@ -304,7 +317,8 @@ def _inputs(args) -> tuple[Channel, Friction, Discretisation | None]:
             "--bench needs the paper's circular channel with eta = 0.8 (r_i/r_o = 8 cm / 10 cm), got "
             f"{channel.label}"
         )
-    return channel, friction, disc
+    setup = physical_setup(args, [channel.eta] if hasattr(channel, "eta") else None)
+    return channel, friction, disc, setup
 
 
 _positive = check_positive
@@ -356,12 +370,11 @@ def _checkpoint(args: argparse.Namespace, stem: str, progress: Progress) -> tupl
     info = checkpoint_info(ck)
     args._checkpoint = ck
     if args.resume:
-        if progress:
-            if info is None:
-                progress(f"no checkpoint {ck}: starting afresh")
-            else:
-                state = "complete" if info["complete"] else "stopped"
-                progress(f"resuming the {state} run in {ck} ({info['operations']} steps saved)")
+        if info is None:
+            progress.note(f"no checkpoint {ck}: starting afresh")
+        else:
+            state = "complete" if info["complete"] else "stopped"
+            progress.note(f"resuming the {state} run in {ck} ({info['operations']} steps saved)")
     elif info is not None and not (info["complete"] or info["failed"]) and info["operations"] > 0:
         raise ValueError(
             f"{str(ck)!r} holds the checkpoint of an unfinished run: continue it with --resume, "
@@ -418,36 +431,6 @@ def _event_lines(path: Path) -> list[str]:
     return lines
 
 
-def _bench(**dimensionless: float | None) -> dict:
-    """Physical values on the paper's bench for lengths (dl*, output*), forces (F*) and work."""
-    out: dict = {
-        "r_o_m": PAPER_BENCH.r_o,
-        "r_i_m": PAPER_BENCH.r_i,
-        "EI_N_m2": PAPER_BENCH.EI,
-        "force_scale_N": PAPER_BENCH.force_scale,
-    }
-    for k, v in dimensionless.items():
-        if v is None:
-            out[k] = None
-        elif k.startswith("F"):
-            out[f"{k}_N"] = PAPER_BENCH.force_to_newton(v)
-        elif k.startswith("energy"):
-            out[f"{k}_mJ"] = 1e3 * PAPER_BENCH.moment_to_newton_metre(v)
-        else:
-            out[f"{k}_mm"] = PAPER_BENCH.length_to_mm(v)
-    return out
-
-
-def _bench_text(b: dict) -> str:
-    parts = []
-    for k, v in b.items():
-        if k in ("r_o_m", "r_i_m", "EI_N_m2", "force_scale_N") or v is None:
-            continue
-        name, unit = k.rsplit("_", 1)
-        parts.append(f"{name} = {v:.4g} {unit}")
-    return "  bench (r_o = 10 cm, EI = 7.86e-4 N m^2): " + ", ".join(parts)
-
-
 def _partial(exc: StepperError, channel, friction, control, csv: FsPath | None, t_amp: float | None = None):
     """Save what a failed run computed, and say so in the error message."""
     if csv is None or not exc.results:
@@ -461,34 +444,43 @@ def _partial(exc: StepperError, channel, friction, control, csv: FsPath | None, 
 
 
 # -- commands --------------------------------------------------------------------------------
-def _cmd_max_insertion(args, progress: Progress) -> int:
-    channel, friction, disc = _inputs(args)
+def _force_inputs(args, setup: PhysicalSetup | None) -> tuple[float, float | None]:
+    """dF and F_limit [EI/r_o^2], from the dimensionless options or their SI forms (--dF-N, --F-limit-N)."""
+    resolve_si_inputs(args, setup, "dF_N", "F_limit_N")
     dF = _positive("dF", args.dF, "EI/r_o^2")
     F_limit = None if args.F_limit is None else _positive("F_limit", args.F_limit, "EI/r_o^2")
+    return dF, F_limit
+
+
+def _cmd_max_insertion(args, mode: str) -> int:
+    channel, friction, disc, setup = _inputs(args)
+    dF, F_limit = _force_inputs(args, setup)
     _prepare_out(args.out)
-    ck, resume = _checkpoint(args, f"max_insertion_{args.direction}", progress)
-    m = max_insertion(
-        channel,
-        friction,
-        direction=args.direction,
-        dF=dF,
-        F_limit=F_limit,
-        discretisation=disc,
-        progress=progress,
-        checkpoint=ck,
-        resume=resume,
-    )
+    with progress_bar(f"max-insertion {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
+        ck, resume = _checkpoint(args, f"max_insertion_{args.direction}", progress)
+        m = max_insertion(
+            channel,
+            friction,
+            direction=args.direction,
+            dF=dF,
+            F_limit=F_limit,
+            discretisation=disc,
+            progress=progress,
+            checkpoint=ck,
+            resume=resume,
+        )
     sup = "C" if args.direction == "push" else "T"
     d = m.to_dict()
     for ev, e in zip(d["events"], m.path.events, strict=True):
         ev["letter"] = event_letter(e, friction.mu_wall)
     d.update(quantity=f"Delta_l_max^({sup})", units=UNITS)
-    if args.bench:
-        d["bench"] = _bench(dl_max=m.dl_max, F_max=None if m.dl_max is None else m.F_max)
+    si = si_report(setup, "bench" if args.bench else "options", dl_max=m.dl_max, F_max=m.F_max, dF=dF)
+    d.update(si)
     if args.out is not None:
         stem = args.out / f"max_insertion_{args.direction}"
         write_json(stem.with_suffix(".json"), d)
         m.path.to_csv(stem.with_suffix(".csv"))
+        add_si_columns(stem.with_suffix(".csv"), setup)
         d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv")), str(ck)]
         d["files"] += _write_rods(m.path, args.out, f"max_insertion_{args.direction}")
     if args.json:
@@ -509,8 +501,8 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
         print(f"  dl_max = {m.dl_max:.6f} r_o")
         print(f"  F_max  = {m.F_max:+.6f} EI/r_o^2")
         print(f"  contact at protrusion: {m.contact_at_protrusion}")
-    if args.bench:
-        print(_bench_text(d["bench"]))
+    if si:
+        print(si_text(si))
     print("  transitions (letter as in the paper's Figs 5-6):")
     print("\n".join(_event_lines(m.path)))
     for f in d.get("files", []):
@@ -518,29 +510,31 @@ def _cmd_max_insertion(args, progress: Progress) -> int:
     return 0
 
 
-def _cmd_cycle(args, progress: Progress) -> int:
-    channel, friction, disc = _inputs(args)
-    dF = _positive("dF", args.dF, "EI/r_o^2")
-    F_limit = None if args.F_limit is None else _positive("F_limit", args.F_limit, "EI/r_o^2")
+def _cmd_cycle(args, mode: str) -> int:
+    channel, friction, disc, setup = _inputs(args)
+    dF, F_limit = _force_inputs(args, setup)
     stem = None if args.out is None else args.out / f"cycle_{args.direction}"
     _prepare_out(args.out)
-    ck, resume = _checkpoint(args, f"cycle_{args.direction}", progress)
     t0 = time.perf_counter()
-    try:
-        p = load_unload(
-            channel,
-            friction,
-            direction=args.direction,
-            dF=dF,
-            F_limit=F_limit,
-            discretisation=disc,
-            progress=progress,
-            checkpoint=ck,
-            resume=resume,
-        )
-    except StepperError as exc:
-        _partial(exc, channel, friction, Control.FORCE, None if stem is None else stem.with_suffix(".csv"))
-        raise
+    with progress_bar(f"cycle {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
+        ck, resume = _checkpoint(args, f"cycle_{args.direction}", progress)
+        try:
+            p = load_unload(
+                channel,
+                friction,
+                direction=args.direction,
+                dF=dF,
+                F_limit=F_limit,
+                discretisation=disc,
+                progress=progress,
+                checkpoint=ck,
+                resume=resume,
+            )
+        except StepperError as exc:
+            _partial(
+                exc, channel, friction, Control.FORCE, None if stem is None else stem.with_suffix(".csv")
+            )
+            raise
     seconds = time.perf_counter() - t0
     F_max = p.meta["F_max"]
     # the same outcomes as max-insertion: B slips (dl_max), slips at once, or holds at every force
@@ -560,12 +554,16 @@ def _cmd_cycle(args, progress: Progress) -> int:
         reason=p.meta["reason"],
         dF=dF,
     )
-    if args.bench:
-        s["bench"] = _bench(dl_max=dl_max, F_max=F_max, energy_dissipated=p.input_work)
+    si = si_report(
+        setup, "bench" if args.bench else "options", dl_max=dl_max, F_max=F_max,
+        energy_dissipated=p.input_work, dF=dF,
+    )  # fmt: skip
+    s.update(si)
     if stem is not None:
         from .plotting import plot_cycle
 
         p.to_csv(stem.with_suffix(".csv"))
+        add_si_columns(stem.with_suffix(".csv"), setup)
         plot_cycle(p, stem.with_suffix(".png"))
         s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")] + [str(ck)]
         s["files"] += _write_rods(p, args.out, f"cycle_{args.direction}")
@@ -584,8 +582,8 @@ def _cmd_cycle(args, progress: Progress) -> int:
         )
         print(f"  dl_max does not exist ({p.meta['reason']}){turn}")
     print(f"  energy dissipated (work of F_A over the cycle) = {p.input_work:.6g} EI/r_o")
-    if args.bench:
-        print(_bench_text(s["bench"]))
+    if si:
+        print(si_text(si))
     print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s):")
     print("\n".join(_event_lines(p)))
     for f in s.get("files", []):
@@ -593,39 +591,45 @@ def _cmd_cycle(args, progress: Progress) -> int:
     return 0
 
 
-def _cmd_sinusoid(args, progress: Progress) -> int:
-    channel, friction, disc = _inputs(args)
+def _cmd_sinusoid(args, mode: str) -> int:
+    channel, friction, disc, setup = _inputs(args)
+    resolve_si_inputs(args, setup, "amplitude_mm")
     amplitude = _positive("amplitude", args.amplitude, "r_o")
-    sinusoid_samples(args.cycles, args.steps_per_quarter)  # checks cycles and steps_per_quarter
+    samples = sinusoid_samples(args.cycles, args.steps_per_quarter)  # checks cycles and steps_per_quarter
     every = _count("save_every", args.save_every)
     out = args.out
     _prepare_out(out)
-    ck, resume = _checkpoint(args, "sinusoid", progress)
     csv = None if out is None else out / "sinusoid.csv"
     calls = [0]
 
-    def save(p: Path) -> None:
-        calls[0] += 1
-        if csv is not None and calls[0] % every == 0:
-            write_paths_csv(csv, [p], [sinusoid_times(p, amplitude)])
-
     t0 = time.perf_counter()
-    try:
-        p = sinusoid(
-            channel,
-            friction,
-            amplitude=amplitude,
-            cycles=args.cycles,
-            steps_per_quarter=args.steps_per_quarter,
-            discretisation=disc,
-            progress=progress,
-            on_step=save,
-            checkpoint=ck,
-            resume=resume,
-        )
-    except StepperError as exc:
-        _partial(exc, channel, friction, Control.DISPLACEMENT, csv, amplitude)
-        raise
+    # the first sample (t = 0) is the unloaded start: every later one is a step of the bar
+    with progress_bar("sinusoid", total=len(samples) - 1, unit="sample", mode=mode) as progress:
+
+        def save(p: Path) -> None:
+            calls[0] += 1
+            v = p.results[-1].values
+            progress.advance(state=f"dl_A = {v['dl_A']:+.4f}  dl_B = {v['dl_B']:+.6f}  {p.results[-1].label}")
+            if csv is not None and calls[0] % every == 0:
+                write_paths_csv(csv, [p], [sinusoid_times(p, amplitude)])
+
+        ck, resume = _checkpoint(args, "sinusoid", progress)
+        try:
+            p = sinusoid(
+                channel,
+                friction,
+                amplitude=amplitude,
+                cycles=args.cycles,
+                steps_per_quarter=args.steps_per_quarter,
+                discretisation=disc,
+                progress=progress,
+                on_step=save,
+                checkpoint=ck,
+                resume=resume,
+            )
+        except StepperError as exc:
+            _partial(exc, channel, friction, Control.DISPLACEMENT, csv, amplitude)
+            raise
     seconds = time.perf_counter() - t0
     t = sinusoid_times(p, amplitude)
     phases = output_phases(p, t)
@@ -641,12 +645,16 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
         stuck_time_fraction=stuck / duration if duration > 0 else None,
         steps_per_quarter=args.steps_per_quarter,
     )
-    if args.bench:
-        s["bench"] = _bench(output_top=s["output_top"], output_valley=s["output_valley"], amplitude=amplitude)
+    si = si_report(
+        setup, "bench" if args.bench else "options", amplitude=amplitude, output_top=s["output_top"],
+        output_valley=s["output_valley"], input_work=s["input_work"],
+    )  # fmt: skip
+    s.update(si)
     if out is not None:
         from .plotting import plot_sinusoid
 
         write_paths_csv(out / "sinusoid.csv", [p], [t])
+        add_si_columns(out / "sinusoid.csv", setup)
         plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
         s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")] + [str(ck)]
         s["files"] += _write_rods(p, out, "sinusoid")
@@ -667,29 +675,30 @@ def _cmd_sinusoid(args, progress: Progress) -> int:
     print("  output end phases (ST: B stuck, RB: rigid body):")
     for ph in phases:
         print(f"    {ph['phase']}  t = {ph['start']:.4f} .. {ph['end']:.4f}")
-    if args.bench:
-        print(_bench_text(s["bench"]))
+    if si:
+        print(si_text(si))
     print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s)")
     for f in s.get("files", []):
         print(f"  wrote {f}")
     return 0
 
 
-def _cmd_paper(args, progress: Progress) -> int:
+def _cmd_paper(args, mode: str) -> int:
     dF = _positive("dF", args.dF, "EI/r_o^2")
     tol = _positive("threshold_tol", args.threshold_tol, "r_o")
     _count("steps_per_quarter", args.steps_per_quarter)
     _prepare_out(args.out)
-    run = run_paper(
-        args.out,
-        dF=dF,
-        sinusoid_steps_per_quarter=args.steps_per_quarter,
-        with_sinusoid=not args.no_sinusoid,
-        with_threshold=not args.no_threshold,
-        threshold_tol=tol,
-        discretisation=_disc(args),
-        progress=progress,
-    )
+    with progress_bar("paper", unit="eq", mode=mode, count_calls=True) as progress:
+        run = run_paper(
+            args.out,
+            dF=dF,
+            sinusoid_steps_per_quarter=args.steps_per_quarter,
+            with_sinusoid=not args.no_sinusoid,
+            with_threshold=not args.no_threshold,
+            threshold_tol=tol,
+            discretisation=_disc(args),
+            progress=progress,
+        )
     if args.json:
         _print_json({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok})
     else:
@@ -741,11 +750,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else 0
-    progress = None if args.quiet else _progress
+    mode = resolve_mode(quiet=args.quiet, verbose=args.verbose)
     try:
         if getattr(args, "config", None) is not None:
             _apply_config(args, argv, parser)
-        return args.func(args, progress)
+        return args.func(args, mode)
     except ValueError as exc:
         print(f"{PROG}: error: {_one_line(_with_source(str(exc), args))}", file=sys.stderr)
         return 2

@@ -95,8 +95,9 @@ def test_value_error_message_is_the_input_objects(capsys) -> None:
 
 def test_stepper_error_one_line_and_progress(capsys) -> None:
     """B still holds at the user's force cap: a StepperError, reported in one line, exit status 1;
-    without --quiet the load steps are reported on stderr first."""
-    rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", "--dF", "0.1")
+    with --verbose the load steps are reported on stderr first (a line each), without it (stderr
+    is no terminal here, so no bar) and with --quiet only the error."""
+    rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", "--dF", "0.1", "--verbose")
     assert rc == 1
     assert out == ""
     lines = err.strip().splitlines()
@@ -105,8 +106,9 @@ def test_stepper_error_one_line_and_progress(capsys) -> None:
     )
     assert sum(line.startswith("F_A = ") for line in lines[:-1]) >= 2
     assert "Traceback" not in err
-    rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", "--quiet")
-    assert rc == 1 and len(err.strip().splitlines()) == 1
+    for quiet in ([], ["--quiet"]):
+        rc, out, err = run(capsys, "max-insertion", "--F-limit", "0.25", *quiet)
+        assert rc == 1 and len(err.strip().splitlines()) == 1, err
 
 
 def test_help_and_version(capsys) -> None:

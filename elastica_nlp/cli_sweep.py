@@ -1,0 +1,306 @@
+"""The ``elastica-nlp sweep`` command: parameter sweeps on local cores or a Dask cluster.
+
+::
+
+    elastica-nlp sweep KIND [--psi-deg V ...] [--eta V ...] [--aspect V ...] [--channel FILE.toml ...]
+                            [--mu-wall V ...] [--mu-clamp V ...] [--direction push pull]
+                            [--amplitude V ... | --amplitude-mm MM ...] [--zip | --cases FILE.json]
+                            [--out DIR [--resume]] [--workers N] [--dask tcp://HOST:PORT | --dask local]
+
+KIND is ``max-insertion``, ``cycle`` or ``sinusoid``. The value lists span a grid (their
+Cartesian product), or with ``--zip`` are paired element by element; ``--cases FILE.json`` gives
+the cases explicitly (a JSON list of objects with the same keys). With ``--out DIR`` every
+finished case is appended to ``DIR/sweep_<kind>.jsonl`` at once
+(:mod:`elastica_nlp.sweep_file`), and ``DIR/sweep_<kind>.csv`` and ``.json`` hold the rows in
+case order at the end; ``--resume`` continues a stopped sweep and computes only the missing
+cases. The rows are the same whichever executor ran them (:func:`elastica_nlp.sweep.sweep`).
+
+Exit status: 0 every case computed, 1 some case has no answer (its row says why; the files are
+complete) or a computation failed outright, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import time
+from pathlib import Path
+
+from .cli_units import add_si_input, add_si_options, apply_si_geometry, physical_setup, resolve_si_inputs
+from .inputs import Discretisation
+from .io import clean, write_csv, write_json
+from .progress import progress_bar
+from .sweep import (
+    CASE_KEYS,
+    SweepRun,
+    _channel_of,
+    columns,
+    grid_cases,
+    normalise_cases,
+    sweep,
+    sweep_info,
+    zip_cases,
+)
+
+__all__ = ["add_parser"]
+
+#: case key -> (option, type, help)
+_VALUE_OPTIONS = {
+    "psi_deg": ("--psi-deg", float, "span angles psi [deg], in (0, 180) (default 150)"),
+    "eta": ("--eta", float, "radius ratios r_i/r_o [-], in (0, 1) (default 0.8)"),
+    "aspect": ("--aspect", float, "aspects of an elliptic channel, vertical/horizontal semi-axis [-]"),
+    "channel": ("--channel", str, "channel TOML files (instead of --psi-deg/--eta/--aspect)"),
+    "mu_wall": ("--mu-wall", float, "wall friction coefficients mu_l [-] (default 0.5)"),
+    "mu_clamp": ("--mu-clamp", float, "clamp B friction coefficients mu_B [-] (default 1.0)"),
+    "direction": ("--direction", str, "push and/or pull (max-insertion, cycle; default push)"),
+    "amplitude": ("--amplitude", float, "input amplitudes [r_o] (sinusoid; default 0.3)"),
+}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``sweep`` on the subcommands of ``elastica-nlp`` and return its parser."""
+    from .cli import _add_numerics, _out_dir
+
+    p = subparsers.add_parser(
+        "sweep",
+        help="a parameter sweep of max-insertion, cycle or sinusoid runs, on all cores or a Dask cluster",
+        description="Run max-insertion, cycle or sinusoid for every combination of the given values (or "
+        "the pairs with --zip, or the cases of --cases FILE.json); every finished case is saved at once "
+        "to --out DIR/sweep_<kind>.jsonl, and --resume continues a stopped sweep.",
+    )
+    p.add_argument("kind", choices=("max-insertion", "cycle", "sinusoid"), help="what every case computes")
+    g = p.add_argument_group("swept values (each option takes one or more values)")
+    for key, (flag, typ, text) in _VALUE_OPTIONS.items():
+        extra = {"choices": ("push", "pull")} if key == "direction" else {}
+        g.add_argument(flag, dest=key, type=typ, nargs="+", default=None, metavar="V", help=text, **extra)
+    add_si_input(g, "amplitude_mm", many=True)
+    g.add_argument("--zip", action="store_true", help="pair the value lists element by element (no grid)")
+    g.add_argument(
+        "--cases",
+        type=Path,
+        default=None,
+        metavar="FILE.json",
+        help="the cases as a JSON list of objects with keys " + ", ".join(CASE_KEYS) + " (instead of the "
+        "value options; channel files relative to FILE's folder)",
+    )
+    r = p.add_argument_group("run options (the same for every case)")
+    r.add_argument("--dF", type=float, default=None, help="force increment [EI/r_o^2] (default 0.1)")
+    add_si_input(r, "dF_N")
+    r.add_argument("--F-limit", type=float, default=None, help="cap on |F_A| [EI/r_o^2] (default: none)")
+    add_si_input(r, "F_limit_N")
+    r.add_argument("--cycles", type=float, default=2.0, help="sinusoid periods, > 0 (default 2)")
+    r.add_argument(
+        "--steps-per-quarter", type=int, default=12, help="sinusoid samples per quarter (default 12)"
+    )
+    e = p.add_argument_group("execution and output")
+    e.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"local processes (default all cores, here {os.cpu_count()}; 1: serial); with --dask local the "
+        "number of Dask workers",
+    )
+    e.add_argument(
+        "--dask",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask cluster: the scheduler's address (tcp://host:port), or 'local' for a "
+        "LocalCluster on this machine (needs pip install 'elastica_nlp[dask]')",
+    )
+    e.add_argument(
+        "--out", type=_out_dir, default=None, metavar="DIR", help="write sweep_<kind>.jsonl/.csv/.json"
+    )
+    e.add_argument("--resume", action="store_true", help="continue the sweep saved in --out after a stop")
+    e.add_argument("--json", action="store_true", help="print the rows as JSON instead of a table")
+    add_si_options(p, many=True)
+    _add_numerics(p)
+    p.set_defaults(func=_cmd_sweep)
+    return p
+
+
+# -- cases ---------------------------------------------------------------------------------------------
+def _cases_file(path: Path) -> list[dict]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"cases file {str(path)!r} cannot be read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"cases file {str(path)!r} is not valid JSON: {exc}") from None
+    if not isinstance(data, list) or not all(isinstance(c, dict) for c in data) or not data:
+        raise ValueError(f"cases file {str(path)!r} must hold a non-empty JSON list of objects")
+    out = []
+    for c in data:
+        c = dict(c)
+        if isinstance(c.get("channel"), str) and not os.path.isabs(c["channel"]):
+            c["channel"] = str(path.parent / c["channel"])
+        out.append(c)
+    return out
+
+
+def _raw_cases(args: argparse.Namespace) -> list[dict]:
+    values = {k: getattr(args, k) for k in CASE_KEYS if getattr(args, k) is not None}
+    if args.cases is not None:
+        if values or args.zip:
+            given = ", ".join(_VALUE_OPTIONS[k][0] for k in values) or "--zip"
+            raise ValueError(f"give the cases either with --cases FILE.json or with value options ({given})")
+        return _cases_file(args.cases)
+    return zip_cases(**values) if args.zip else grid_cases(**values)
+
+
+def _etas(raw: list[dict]) -> list[float] | None:
+    """The radius ratios of the cases' channels (None if some channel has none)."""
+    etas = []
+    for i, c in enumerate(raw):
+        ch, _ = _channel_of(c, f"cases[{i}]")
+        eta = getattr(ch, "eta", None)
+        if eta is None:
+            return None
+        etas.append(float(eta))
+    return sorted(set(etas))
+
+
+# -- the command -------------------------------------------------------------------------------------
+def _client(args: argparse.Namespace, workers: int | None):
+    """(client, cluster) for --dask, or (None, None)."""
+    if args.dask is None:
+        return None, None
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ValueError(
+            "--dask needs Dask distributed, an optional extra: pip install 'elastica_nlp[dask]'"
+        ) from None
+    if args.dask == "local":
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            # one case at a time per process: the solvers are not thread-safe (elastica_nlp.sweep)
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        return Client(cluster), cluster
+    if workers is not None:
+        raise ValueError("--workers with --dask ADDRESS: the cluster has its own workers (drop --workers)")
+    try:
+        return Client(args.dask, timeout=30), None
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ValueError(f"cannot connect to the Dask scheduler at {args.dask!r}: {exc}") from None
+
+
+def _table(rows: list[dict], kind: str) -> list[str]:
+    si = [k for k in rows[0] if k.endswith(("_mm", "_N", "_mJ"))] if rows else []
+    own = ["direction"] if kind != "sinusoid" else ["amplitude"]
+    res = {
+        "max-insertion": ["outcome", "dl_max", "F_max", "contact"],
+        "cycle": ["outcome", "dl_max", "F_max", "contact", "energy_dissipated"],
+        "sinusoid": ["output_top", "output_valley", "lost_motion"],
+    }[kind]
+    cols = ["channel", "psi_deg", "eta", "aspect", "mu_wall", "mu_clamp", *own, "status", *res, *si]
+    cols = [c for c in cols if any(r.get(c) is not None for r in rows)]
+
+    def cell(v: object) -> str:
+        if v is None:
+            return "-"
+        return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    table = [[c for c in cols]] + [[cell(r.get(c)) for c in cols] for r in rows]
+    width = [max(len(line[j]) for line in table) for j in range(len(cols))]
+    return ["  ".join(x.rjust(w) for x, w in zip(line, width, strict=True)) for line in table]
+
+
+def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
+    from .cli import _prepare_out
+
+    kind = args.kind
+    if args.dask is not None and args.workers is not None and args.workers < 1:
+        raise ValueError(f"workers must be an integer >= 1 [count], got {args.workers!r}")
+    apply_si_geometry(args, channel_file=args.channel is not None)
+    raw = _raw_cases(args)
+    setup = physical_setup(args, _etas(raw))
+    resolve_si_inputs(args, setup, "dF_N", "F_limit_N")
+    resolve_si_inputs(args, setup, "amplitude_mm", defaults=False)
+    if args.amplitude_mm is not None:  # converted into args.amplitude: the cases take it from there
+        raw = _raw_cases(args)
+    normalise_cases(raw, kind)  # every case checked before a cluster is started
+    disc_kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
+    run = SweepRun(
+        kind=kind,
+        dF=args.dF,
+        F_limit=args.F_limit,
+        cycles=args.cycles,
+        steps_per_quarter=args.steps_per_quarter,
+        discretisation=Discretisation(**disc_kw) if disc_kw else None,
+    )
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs --out DIR: a sweep is saved in its output folder")
+    stem = None if args.out is None else args.out / f"sweep_{kind.replace('-', '_')}"
+    jsonl = None if stem is None else stem.with_suffix(".jsonl")
+    if jsonl is not None:
+        _prepare_out(args.out)
+        info = sweep_info(jsonl)
+        if not args.resume and info is not None and not info["complete"] and info["rows"] > 0:
+            raise ValueError(
+                f"{str(jsonl)!r} holds an unfinished sweep ({info['rows']} of {info['cases']} cases): "
+                "continue it with --resume, or delete the file to start afresh"
+            )
+    workers = args.workers if args.dask is None else None
+    client, cluster = _client(args, args.workers)
+    t0 = time.perf_counter()
+    try:
+        with progress_bar(f"sweep {kind}", total=len(raw), unit="case", mode=mode) as progress:
+            rows = sweep(
+                raw,
+                run=run,
+                workers=None if client is not None else workers,
+                client=client,
+                out=jsonl,
+                resume=args.resume,
+                progress=progress,
+                units=setup,
+            )
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    seconds = time.perf_counter() - t0
+    errors = [r for r in rows if r["status"] != "ok"]
+    cols = columns(kind) + [k for k in (rows[0] if rows else {}) if k not in columns(kind)]
+    summary = {
+        "kind": kind,
+        "run": run.to_dict(),
+        "cases": len(rows),
+        "errors": len(errors),
+        **(
+            {"physical": {**setup.to_dict(), "source": "bench" if args.bench else "options"}} if setup else {}
+        ),
+        "units": "dimensionless: lengths / r_o, forces / (EI/r_o^2), energies / (EI/r_o); SI columns with "
+        "the unit as suffix (_mm, _N, _mJ)",
+        "columns": cols,
+        "rows": rows,
+    }
+    if stem is not None:
+        write_csv(stem.with_suffix(".csv"), rows, cols)
+        write_json(stem.with_suffix(".json"), summary)
+        summary["files"] = [str(stem.with_suffix(x)) for x in (".jsonl", ".csv", ".json")]
+    where = f"Dask {args.dask}" if args.dask else f"{workers or os.cpu_count()} process(es)"
+    if args.json:
+        print(json.dumps(clean(summary), indent=2, allow_nan=False))
+    else:
+        print(
+            f"sweep {kind}: {len(rows)} cases on {where} ({seconds:.1f} s), {len(errors)} without an answer"
+        )
+        print("\n".join(_table(rows, kind)))
+        for f in summary.get("files", []):
+            print(f"  wrote {f}")
+    if errors:
+        first = errors[0]
+        progress.note(
+            f"elastica-nlp: {len(errors)} of {len(rows)} cases have no answer (first: case {first['index']}, "
+            f"{first['error_kind']}: {' '.join(str(first['message']).split())[:300]})"
+        )
+        return 1
+    return 0
