@@ -27,6 +27,7 @@ import inspect
 import itertools
 import os
 import threading
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -408,6 +409,18 @@ def _describe(row: dict, kind: str) -> str:
 
 
 # -- execution -----------------------------------------------------------------------------------------
+def _watch_parent(parent: int) -> None:
+    """In a local pool worker: exit when the sweep's process is gone (killed). A forked worker holds
+    copies of the pool's pipes, so it would never see them close and would wait for work forever."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="elastica_nlp-parent-watch", daemon=True).start()
+
+
 def _drain(executor: cf.Executor, tasks: list[dict], done: Callable[[int, dict], None]) -> None:
     """Submit every task, and hand each row over as soon as it is finished (in any order)."""
     futures = {executor.submit(run_case, t): t["index"] for t in tasks}
@@ -532,7 +545,9 @@ def sweep(
             for t in tasks:
                 done(t["index"], run_case(t))
         else:
-            pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+            pool = cf.ProcessPoolExecutor(
+                max_workers=min(workers, len(tasks)), initializer=_watch_parent, initargs=(os.getpid(),)
+            )
             try:
                 _drain(pool, tasks, done)
             finally:
