@@ -165,6 +165,8 @@ def apply_si_geometry(args: argparse.Namespace, *, channel_file: bool = False) -
             raise ValueError(f"r_inner must lie in (0, r_outer) = (0, {r_o:g}) [m], got {r_i!r}")
         etas.append(_eta_of(r_i, r_o))
     args.eta = etas if isinstance(args.r_inner, list) else etas[0]
+    # the set-up echoes the inner radius as given (0.08, not 0.8 * 0.1 = 0.08000000000000002)
+    args._r_inner_of_eta = dict(zip(etas, values, strict=True))
 
 
 def physical_setup(args: argparse.Namespace, etas: Sequence[float] | None) -> PhysicalSetup | None:
@@ -217,8 +219,9 @@ def physical_setup(args: argparse.Namespace, etas: Sequence[float] | None) -> Ph
             "SI options need the stiffness: --EI [N m^2], or --youngs-modulus, --width, --thickness"
         )
     setups = []
+    given = getattr(args, "_r_inner_of_eta", {})
     for eta in etas:
-        r_i = eta * r_o
+        r_i = given.get(eta, eta * r_o)
         if _given(args, "EI"):
             setups.append(PhysicalSetup(r_o=r_o, r_i=r_i, EI=check_positive("EI", args.EI, "N m^2")))
             continue
