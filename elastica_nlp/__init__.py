@@ -17,6 +17,7 @@ from .paths import (
     sinusoid_input,
 )
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .progress import Progress, progress_bar
 from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
 from .units import PAPER_BENCH, PhysicalSetup
 
@@ -35,6 +36,7 @@ __all__ = [
     "Path",
     "Pattern",
     "PhysicalSetup",
+    "Progress",
     "Reference",
     "SolverOptions",
     "StepOutcome",
@@ -48,6 +50,7 @@ __all__ = [
     "displacement_history",
     "load_unload",
     "max_insertion",
+    "progress_bar",
     "sinusoid",
     "sinusoid_input",
     "solve_equilibrium",

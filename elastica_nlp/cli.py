@@ -6,21 +6,26 @@ Subcommands::
     elastica-nlp cycle         [--direction push|pull] [--dF 0.1] [--json] [--out DIR [--resume]]
     elastica-nlp sinusoid      [--amplitude 0.3] [--cycles 2] [--json] [--out DIR [--resume]]
     elastica-nlp paper         [--out results]
+    elastica-nlp sweep KIND    [--psi-deg V ...] [--mu-clamp V ...] ... [--workers N | --dask ADDR]
 
 ``max-insertion``, ``cycle`` and ``sinusoid`` take the channel and friction options
 ``--psi-deg`` (150, in (0, 180)), ``--eta`` (0.8), ``--mu-wall`` (0.5), ``--mu-clamp`` (1.0) and
 ``--config FILE.json``; every command takes ``--nodes``, ``--substeps`` and ``--quiet``
 (``paper`` uses the paper's parameters). Options must be spelled out in full (no
 abbreviations: ``--psi`` is an error, not ``--psi-deg``). All quantities are dimensionless
-(Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o); ``--bench``
-adds mm, N and mJ for the paper's Section 5 bench.
+(Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o); with a physical
+set-up (``--bench``, or ``--r-outer``, ``--r-inner`` and ``--EI`` or the strip section; see
+:mod:`elastica_nlp.cli_units`) results also come in mm, N and mJ, and ``--amplitude-mm``,
+``--dF-N``, ``--F-limit-N`` take inputs in them. ``sweep`` is :mod:`elastica_nlp.cli_sweep`.
 
 With ``--out DIR`` the three path commands keep a checkpoint ``DIR/<stem>.checkpoint.jsonl``
 (:mod:`elastica_nlp.checkpoint`) with every finished step; after a stop (kill, Ctrl-C, crash)
 the same command with ``--resume`` continues from it and gives the result of an uninterrupted
 run, bit for bit. A checkpoint of an unfinished run is never replaced without ``--resume``.
 
-Progress goes to stderr unless ``--quiet``; results to stdout. Exit status: 0 success,
+Results go to stdout; progress to stderr (:mod:`elastica_nlp.progress`): one bar with the current
+state when stderr is a terminal, only notes otherwise, a line per equilibrium with ``--verbose``,
+nothing with ``--quiet``. Exit status: 0 success,
 1 computation failed (or, for ``paper``, a result disagrees with the paper), 2 bad input.
 Errors print one line ``elastica-nlp: error: ...`` on stderr, without a traceback.
 """
