@@ -187,9 +187,9 @@ def physical_setup(args: argparse.Namespace, etas: Sequence[float] | None) -> Ph
         An incomplete or contradictory set of SI options, one line naming the options.
     """
     if args.bench:
-        bad = None if etas is None else [e for e in etas if not math.isclose(e, PAPER_BENCH.eta)]
+        bad = [] if etas is None else [e for e in etas if not math.isclose(e, PAPER_BENCH.eta)]
         if etas is None or bad:
-            got = "a channel without a radius ratio" if etas is None else f"eta = {bad[0]:g}"
+            got = f"eta = {bad[0]:g}" if bad else "a channel without a radius ratio"
             raise ValueError(f"--bench needs the paper's eta = 0.8 (r_i/r_o = 8 cm / 10 cm), got {got}")
         return PAPER_BENCH
     if not _si_mode(args):
@@ -219,9 +219,9 @@ def physical_setup(args: argparse.Namespace, etas: Sequence[float] | None) -> Ph
             "SI options need the stiffness: --EI [N m^2], or --youngs-modulus, --width, --thickness"
         )
     setups = []
-    given = getattr(args, "_r_inner_of_eta", {})
+    r_inner_of: dict[float, float] = getattr(args, "_r_inner_of_eta", {})
     for eta in etas:
-        r_i = given.get(eta, eta * r_o)
+        r_i = r_inner_of.get(eta, eta * r_o)
         if _given(args, "EI"):
             setups.append(PhysicalSetup(r_o=r_o, r_i=r_i, EI=check_positive("EI", args.EI, "N m^2")))
             continue

@@ -536,7 +536,9 @@ def sweep(
                 report(line)
                 report.advance(state=line)
 
-        tasks = [{"index": i, "run": run, "case": c} for i, c in enumerate(canon) if rows[i] is None]
+        tasks: list[dict[str, Any]] = [
+            {"index": i, "run": run, "case": c} for i, c in enumerate(canon) if rows[i] is None
+        ]
         if client is not None:
             _drain(client.get_executor(pure=False), tasks, done)
         elif executor is not None:

@@ -200,10 +200,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     print(f"{'quantity':<26} {'paper (Fig. 7)':>22} {'ours':>22} {'difference':>12}  check")
     for c in checks:
-        paper = f"{c['paper']:.3f} r_o = {c['paper_mm']:.1f} mm"
-        ours = f"{c['ours']:.5f} r_o = {c['ours_mm']:.2f} mm"
+        paper_text = f"{c['paper']:.3f} r_o = {c['paper_mm']:.1f} mm"
+        ours_text = f"{c['ours']:.5f} r_o = {c['ours_mm']:.2f} mm"
         print(
-            f"{c['quantity']:<26} {paper:>22} {ours:>22} {c['difference_mm']:>+9.3f} mm  "
+            f"{c['quantity']:<26} {paper_text:>22} {ours_text:>22} {c['difference_mm']:>+9.3f} mm  "
             f"{'ok' if c['ok'] else 'FAIL'} (|diff| <= {c['tolerance_mm']:.2f} mm)"
         )
     print()
