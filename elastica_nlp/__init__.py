@@ -17,6 +17,16 @@ from .paths import (
     sinusoid_input,
 )
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .sensitivity import (
+    MaxInsertionSensitivity,
+    PathSensitivity,
+    SensitivityError,
+    SinusoidSensitivity,
+    max_insertion_sensitivities,
+    path_sensitivities,
+    sensitivity_columns,
+    sinusoid_sensitivities,
+)
 from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
 from .units import PAPER_BENCH, PhysicalSetup
 
@@ -31,11 +41,15 @@ __all__ = [
     "Friction",
     "Guess",
     "MaxInsertion",
+    "MaxInsertionSensitivity",
     "PAPER_BENCH",
     "Path",
+    "PathSensitivity",
     "Pattern",
     "PhysicalSetup",
     "Reference",
+    "SensitivityError",
+    "SinusoidSensitivity",
     "SolverOptions",
     "StepOutcome",
     "StepResult",
@@ -48,7 +62,11 @@ __all__ = [
     "displacement_history",
     "load_unload",
     "max_insertion",
+    "max_insertion_sensitivities",
+    "path_sensitivities",
+    "sensitivity_columns",
     "sinusoid",
     "sinusoid_input",
+    "sinusoid_sensitivities",
     "solve_equilibrium",
 ]
