@@ -5,8 +5,10 @@ the path-dependent friction state and locates contact-pattern transitions exactl
 """
 
 from ._version import __version__ as __version__
+from .calibrate import Calibration, CalibrationError, NonIdentifiableWarning, calibrate
 from .equilibrium import EquilibriumError, Guess, Reference, StepResult, arc_guess, solve_equilibrium
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
+from .measurements import Measurements, MeasurementsError, read_measurements
 from .paths import (
     MaxInsertion,
     Path,
@@ -31,6 +33,8 @@ from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
 from .units import PAPER_BENCH, PhysicalSetup
 
 __all__ = [
+    "Calibration",
+    "CalibrationError",
     "CircularChannel",
     "ClampMode",
     "Contact",
@@ -42,6 +46,9 @@ __all__ = [
     "Guess",
     "MaxInsertion",
     "MaxInsertionSensitivity",
+    "Measurements",
+    "MeasurementsError",
+    "NonIdentifiableWarning",
     "PAPER_BENCH",
     "Path",
     "PathSensitivity",
@@ -59,11 +66,13 @@ __all__ = [
     "Wall",
     "WallMode",
     "arc_guess",
+    "calibrate",
     "displacement_history",
     "load_unload",
     "max_insertion",
     "max_insertion_sensitivities",
     "path_sensitivities",
+    "read_measurements",
     "sensitivity_columns",
     "sinusoid",
     "sinusoid_input",
