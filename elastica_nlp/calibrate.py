@@ -338,8 +338,8 @@ class Calibration:
         The noise standard deviation per output used as weight (data units): given, or estimated from
         the residuals.
     rss, dof, residual_variance : float, int, float
-        Weighted residual sum of squares, degrees of freedom n - k, and s^2 = rss / dof (about 1 when
-        ``sigma`` describes the noise).
+        Weighted residual sum of squares, degrees of freedom (measured values less identifiable
+        parameters), and s^2 = rss / dof (about 1 when ``sigma`` describes the noise).
     covariance : numpy.ndarray
         Covariance of the estimates (k x k; NaN rows and columns for the non-identifiable ones).
     singular_values : numpy.ndarray
@@ -700,6 +700,9 @@ def _assess(
                 f"is determined (normalised singular values {sk[0]:.3g} and {sk[-1]:.3g})"
             )
             keep = [j for j in keep if ident[fit[j]]]
+    # the parameters the data determine use up the degrees of freedom (n - rank of the Jacobian)
+    dof = n - len(keep)
+    s2 = rss / dof if dof > 0 else math.nan
     cov = np.full((k, k), np.nan)
     se: dict[str, float | None] = dict.fromkeys(fit)
     ci: dict[str, tuple[float, float] | None] = dict.fromkeys(fit)
