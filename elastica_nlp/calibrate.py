@@ -51,7 +51,7 @@ from .io import write_csv, write_json
 from .measurements import Measurements, MeasurementsError, read_measurements
 from .paths import Path, displacement_history
 from .patterns import ClampMode, Contact, WallMode
-from .sensitivity import path_sensitivities
+from .sensitivity import PathSensitivity, path_sensitivities
 from .stepper import StepperError
 from .units import PhysicalSetup
 
@@ -177,8 +177,9 @@ def synthetic_measurements(
         sd = noise.get(q, 0.0)
         vals[q] = clean + (rng.normal(0.0, sd, clean.size) if sd > 0 else 0.0)
     units = "dimensionless" if setup is None else "SI"
+    times = None if t is None else np.asarray(t, dtype=float)
     return Measurements(
-        dl_A=u, dl_B=vals.get("dl_B"), F_A=vals.get("F_A"), t=t, units=units, source="synthetic"
+        dl_A=u, dl_B=vals.get("dl_B"), F_A=vals.get("F_A"), t=times, units=units, source="synthetic"
     )
 
 
@@ -207,7 +208,7 @@ class _Model:
         self.obs = {q: np.flatnonzero(np.isfinite(getattr(meas, q))) for q in meas.outputs}
         #: (mu_wall, mu_clamp) -> (path, sample indices), or the reason the history failed
         self.histories: dict[tuple[float, float], tuple[Path, np.ndarray] | str] = {}
-        self.sensitivities: dict[tuple[float, float], object] = {}
+        self.sensitivities: dict[tuple[float, float], PathSensitivity] = {}
         self.evaluations = 0
 
     def friction(self, theta) -> Friction:
@@ -580,7 +581,9 @@ def calibrate(
         check_range(f"sigma[{q!r}]", v, 0.0, math.inf, meas.unit(q))
 
     model = _Model(meas, channel, setup, initial, fit, disc, opts, progress)
-    theta0 = np.array([getattr(initial, n) if n != "EI" else setup.EI for n in fit], dtype=float)  # type: ignore[union-attr]
+    # EI starts from the setup's (_check_fit has made sure there is one when EI is fitted)
+    start = {"mu_wall": initial.mu_wall, "mu_clamp": initial.mu_clamp, "EI": setup.EI if setup else math.nan}
+    theta0 = np.array([start[n] for n in fit])
     ev0 = model.evaluate(theta0)
     if ev0.path is None:
         raise CalibrationError(

@@ -36,6 +36,7 @@ import math
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -43,7 +44,7 @@ import scipy.sparse.linalg as spla
 
 from .equilibrium import StepResult, _bounds
 from .newton import square_system
-from .nlp import OUTPUTS, get_problem
+from .nlp import OUTPUTS, EquilibriumProblem, get_problem
 from .paths import MaxInsertion, Path, sinusoid_input
 from .patterns import ClampMode, Contact, Control, WallMode
 
@@ -159,12 +160,12 @@ def _input_name(control: Control) -> str:
 class _Point:
     """One equilibrium as the root of its square system, factorised: the IFT's linear algebra."""
 
-    prob: object
+    prob: EquilibriumProblem
     x: np.ndarray
     p: np.ndarray
     free: np.ndarray
     input_index: int
-    lu: object
+    lu: Any  # scipy.sparse.linalg.SuperLU of the free columns
     Jx: object  # dg/dx, all variables (sparse)
     Jp: np.ndarray
     y: np.ndarray
@@ -374,7 +375,7 @@ def _event_expression(kind: str, r: StepResult, y: np.ndarray) -> dict[str, floa
         eps = float(r.pattern.wall.eps)  # type: ignore[union-attr]
         return {"kappa_C": eps, "M_C": -eps}
     if kind == "line_to_point":
-        wall = r.channel.wall(r.pattern.wall)
+        wall = r.channel.wall(r.pattern.wall)  # type: ignore[arg-type]  # a line contact has a wall
         return {"theta_C": 1.0, "theta_D": -1.0} if wall.tangent_parametrised else {"L_CD": 1.0}
     if kind == "slide_to_roll":
         return "S"
