@@ -760,7 +760,12 @@ class SinusoidSensitivity:
         return out
 
 
-def sinusoid_sensitivities(path: Path, parameters: Sequence[str] = DEFAULT_PARAMETERS) -> SinusoidSensitivity:
+def sinusoid_sensitivities(
+    path: Path,
+    parameters: Sequence[str] = DEFAULT_PARAMETERS,
+    *,
+    inputs: Sequence[float] | np.ndarray | None = None,
+) -> SinusoidSensitivity:
     """d(output_top)/d(theta) and d(output_valley)/d(theta) of a sinusoid (or any displacement history).
 
     The output end moves only while B slips; the amplitude is Delta_l_B where that slip ends (at a
@@ -774,6 +779,8 @@ def sinusoid_sensitivities(path: Path, parameters: Sequence[str] = DEFAULT_PARAM
         From :func:`~elastica_nlp.paths.sinusoid` (its samples are known) or a displacement history.
     parameters : sequence of str
         As :func:`max_insertion_sensitivities`.
+    inputs : sequence of float, optional
+        The input samples Delta_l_A [r_o] of a displacement history (a sinusoid's own are known).
     """
     if not isinstance(path, Path):
         raise TypeError(f"path must be a Path (from sinusoid), got {type(path).__name__}")
@@ -781,7 +788,7 @@ def sinusoid_sensitivities(path: Path, parameters: Sequence[str] = DEFAULT_PARAM
         raise ValueError(
             "output amplitudes exist in displacement control only (B never slips under force control)"
         )
-    hist = path_sensitivities(path, parameters)
+    hist = path_sensitivities(path, parameters, inputs=inputs)
     dlB = hist.values["dl_B"]
     d = hist.derivatives["dl_B"]
     i_top, i_val = int(np.argmax(dlB)), int(np.argmin(dlB))

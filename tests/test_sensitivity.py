@@ -16,7 +16,14 @@ import math
 import numpy as np
 import pytest
 
-from elastica_nlp import CircularChannel, Friction, max_insertion, sinusoid, sinusoid_input
+from elastica_nlp import (
+    CircularChannel,
+    Friction,
+    displacement_history,
+    max_insertion,
+    sinusoid,
+    sinusoid_input,
+)
 from elastica_nlp.channels import EllipticChannel
 from elastica_nlp.sensitivity import (
     SensitivityError,
@@ -184,6 +191,20 @@ def test_sinusoid_output_amplitudes_and_history_match_finite_differences():
                 fd = (rp[k].values[q] - rm[k].values[q]) / (2 * H)
                 ift = s.history.derivative(q, name)[i]
                 assert _close(ift, fd), (name, q, s.history.inputs[i], ift, fd)
+
+
+def test_rigid_body_output_moves_against_the_maximal_insertion(paper_channel, paper_friction):
+    # B slips at Delta_l = Delta_l_max^(C) and the rod then moves as a rigid body with the contact
+    # sliding: Delta_l_B = Delta_l_A - Delta_l_max^(C), so d(top) = -d(Delta_l_max) exactly
+    u = [0.0, 0.1, 0.2, 0.25, 0.2]
+    p = displacement_history(paper_channel, paper_friction, u)
+    with pytest.raises(SensitivityError, match="not known"):
+        sinusoid_sensitivities(p, ("mu_wall", "mu_clamp"))  # the samples of a history must be given
+    s = sinusoid_sensitivities(p, ("mu_wall", "mu_clamp", "eta"), inputs=u)
+    m = max_insertion_sensitivities(max_insertion(paper_channel, paper_friction), s.parameters)
+    assert s.output_top == pytest.approx(0.25 - m.dl_max, abs=1e-9)
+    for name in s.parameters:
+        assert s.d_output_top[name] == pytest.approx(-m.d_dl_max[name], rel=1e-7, abs=1e-10)
 
 
 def test_output_never_moving_has_zero_sensitivity(paper_channel, paper_friction):
