@@ -5,8 +5,10 @@ the path-dependent friction state and locates contact-pattern transitions exactl
 """
 
 from ._version import __version__ as __version__
+from .calibrate import Calibration, CalibrationError, NonIdentifiableWarning, calibrate
 from .equilibrium import EquilibriumError, Guess, Reference, StepResult, arc_guess, solve_equilibrium
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
+from .measurements import Measurements, MeasurementsError, read_measurements
 from .paths import (
     MaxInsertion,
     Path,
@@ -18,10 +20,22 @@ from .paths import (
 )
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .progress import Progress, progress_bar
+from .sensitivity import (
+    MaxInsertionSensitivity,
+    PathSensitivity,
+    SensitivityError,
+    SinusoidSensitivity,
+    max_insertion_sensitivities,
+    path_sensitivities,
+    sensitivity_columns,
+    sinusoid_sensitivities,
+)
 from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
 from .units import PAPER_BENCH, PhysicalSetup
 
 __all__ = [
+    "Calibration",
+    "CalibrationError",
     "CircularChannel",
     "ClampMode",
     "Contact",
@@ -32,12 +46,19 @@ __all__ = [
     "Friction",
     "Guess",
     "MaxInsertion",
+    "MaxInsertionSensitivity",
+    "Measurements",
+    "MeasurementsError",
+    "NonIdentifiableWarning",
     "PAPER_BENCH",
     "Path",
+    "PathSensitivity",
     "Pattern",
     "PhysicalSetup",
     "Progress",
     "Reference",
+    "SensitivityError",
+    "SinusoidSensitivity",
     "SolverOptions",
     "StepOutcome",
     "StepResult",
@@ -47,11 +68,17 @@ __all__ = [
     "Wall",
     "WallMode",
     "arc_guess",
+    "calibrate",
     "displacement_history",
     "load_unload",
     "max_insertion",
     "progress_bar",
+    "max_insertion_sensitivities",
+    "path_sensitivities",
+    "read_measurements",
+    "sensitivity_columns",
     "sinusoid",
     "sinusoid_input",
+    "sinusoid_sensitivities",
     "solve_equilibrium",
 ]

@@ -47,6 +47,7 @@ from ._validate import check_count, check_positive
 from ._version import __version__
 from .channels import Channel, CircularChannel, load_channel
 from .checkpoint import checkpoint_info
+from .cli_calibrate import add_parser as _add_calibrate_parser
 from .cli_units import (
     add_si_columns,
     add_si_input,
@@ -278,6 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_numerics(p)
     p.set_defaults(func=_cmd_paper)
     cli_sweep.add_parser(sub)
+    _add_calibrate_parser(sub)
     return parser
 
 
