@@ -27,7 +27,7 @@ from .analysis import (
 )
 from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from .io import atomic_write_text, write_csv, write_json
-from .paths import ROW_COLUMNS, Path, load_unload, max_insertion, sinusoid
+from .paths import ROW_COLUMNS, MaxInsertion, Path, load_unload, max_insertion, sinusoid
 from .plotting import plot_cycle, plot_sinusoid
 
 __all__ = [
@@ -48,6 +48,13 @@ __all__ = [
     "threshold_amplitude",
     "write_paths_csv",
     "path_summary",
+    "cycle_rows",
+    "write_cycle_figure",
+    "sinusoid_rows",
+    "write_sinusoid_figure",
+    "threshold_row",
+    "section6_rows",
+    "range_row",
     "format_table",
     "run_cycles",
     "run_sinusoid",
@@ -293,6 +300,64 @@ def _tagged(progress: Progress | None, tag: str) -> Progress | None:
     return None if progress is None else (lambda msg: progress(f"[{tag}] {msg}"))
 
 
+def cycle_rows(path: Path, *, paper_case: bool) -> list[Row]:
+    """Rows of one load-unload cycle of Figs 5-6: Delta_l_max, the loading and unloading pattern
+    sequences and, for a push, whether the cycle dissipates energy (hysteresis).
+
+    Parameters
+    ----------
+    path : Path
+        A result of :func:`~elastica_nlp.paths.load_unload` on the paper's circular channel.
+    paper_case : bool
+        Whether ``path`` has the paper's parameters (psi = 150 deg, eta = 0.8, mu_B = 1), so that
+        its values are checked against :data:`PAPER`; otherwise they are only reported.
+    """
+    rows: list[Row] = []
+    direction = path.meta["direction"]
+    mu = path.friction.mu_wall
+    sup = "C" if direction == "push" else "T"
+    dl = path.meta["dl_max"]
+    dl = abs(dl) if dl is not None and abs(path.meta["F_max"]) > 1e-6 else None
+    key = f"dl_max_{sup}_mu{mu:g}"
+    q = f"Delta_l_max^({sup}), mu_l = {mu:g}"
+    if paper_case and key in PAPER:
+        rows.append(Row.number(q, PAPER[key], dl, PRINTED))
+    else:
+        rows.append(Row(q, "-", "none" if dl is None else f"{dl:.5f}", "n/a"))
+    load, unload = event_sequence(path)
+    seq = PAPER_SEQUENCES.get((direction, mu)) if paper_case else None
+    figno = "5" if direction == "push" else "6"
+    rows.append(Row.text(f"Fig. {figno} mu_l = {mu:g}: loading", seq[0] if seq else None, load))
+    rows.append(
+        Row.text(
+            f"Fig. {figno} mu_l = {mu:g}: unloading",
+            seq[1] if seq else None,
+            unload,
+            "the paper does not describe this unloading" if seq and seq[1] is None else "",
+        )
+    )
+    if direction == "push" and paper_case:
+        # Fig. 5: "No hysteresis occurs" for mu_l = 0, "hysteresis occurs" for mu_l = 0.5
+        w = path.input_work
+        q = f"Fig. 5 mu_l = {mu:g}: energy dissipated per cycle"
+        note = "work of F_A over the closed cycle [EI/r_o]"
+        if mu == 0:
+            rows.append(Row(q, "0 (no hysteresis)", f"{w:.2e}", f"{w:+.2e}", abs(w) < 1e-6, note))
+        else:
+            rows.append(Row(q, "> 0 (hysteresis)", f"{w:.5f}", "n/a", w > 1e-6, note))
+    return rows
+
+
+def write_cycle_figure(out: str | FsPath, fig: str, paths: Sequence[Path]) -> list[str]:
+    """``fig``.png (F_A against Delta_l, :func:`~elastica_nlp.plotting.plot_cycle`), ``fig``.csv
+    (every equilibrium of every path) and ``fig``.json (the summaries) in ``out``; returns the files."""
+    out = FsPath(out)
+    plot_cycle(list(paths), out / f"{fig}.png")
+    write_paths_csv(out / f"{fig}.csv", paths)
+    write_json(out / f"{fig}.json", {"units": UNITS, "paths": [path_summary(p) for p in paths]})
+    return [str(out / f"{fig}.{ext}") for ext in ("png", "csv", "json")]
+
+
 def run_cycles(
     out: str | FsPath,
     *,
@@ -316,7 +381,6 @@ def run_cycles(
     paper_case = (psi_deg, eta, mu_clamp) == (PSI_DEG, ETA, MU_CLAMP)
     for direction in directions:
         fig = "fig5_push" if direction == "push" else "fig6_pull"
-        sup = "C" if direction == "push" else "T"
         paths = []
         for mu in mu_walls:
             friction = Friction(mu_wall=mu, mu_clamp=mu_clamp)
@@ -334,40 +398,8 @@ def run_cycles(
             run.timings[name] = time.perf_counter() - t0
             run.paths[name] = p
             paths.append(p)
-            dl = p.meta["dl_max"]
-            dl = abs(dl) if dl is not None and abs(p.meta["F_max"]) > 1e-6 else None
-            key = f"dl_max_{sup}_mu{mu:g}"
-            q = f"Delta_l_max^({sup}), mu_l = {mu:g}"
-            if paper_case and key in PAPER:
-                run.rows.append(Row.number(q, PAPER[key], dl, PRINTED))
-            else:
-                run.rows.append(Row(q, "-", "none" if dl is None else f"{dl:.5f}", "n/a"))
-            load, unload = event_sequence(p)
-            seq = PAPER_SEQUENCES.get((direction, mu)) if paper_case else None
-            figno = "5" if direction == "push" else "6"
-            run.rows.append(Row.text(f"Fig. {figno} mu_l = {mu:g}: loading", seq[0] if seq else None, load))
-            run.rows.append(
-                Row.text(
-                    f"Fig. {figno} mu_l = {mu:g}: unloading",
-                    seq[1] if seq else None,
-                    unload,
-                    "the paper does not describe this unloading" if seq and seq[1] is None else "",
-                )
-            )
-            if direction == "push" and paper_case:
-                # Fig. 5: "No hysteresis occurs" for mu_l = 0, "hysteresis occurs" for mu_l = 0.5
-                w = p.input_work
-                q = f"Fig. 5 mu_l = {mu:g}: energy dissipated per cycle"
-                note = "work of F_A over the closed cycle [EI/r_o]"
-                if mu == 0:
-                    run.rows.append(Row(q, "0 (no hysteresis)", f"{w:.2e}", f"{w:+.2e}", abs(w) < 1e-6, note))
-                else:
-                    run.rows.append(Row(q, "> 0 (hysteresis)", f"{w:.5f}", "n/a", w > 1e-6, note))
-        png = out / f"{fig}.png"
-        plot_cycle(paths, png)
-        write_paths_csv(out / f"{fig}.csv", paths)
-        write_json(out / f"{fig}.json", {"units": UNITS, "paths": [path_summary(p) for p in paths]})
-        run.files += [str(out / f"{fig}.{ext}") for ext in ("png", "csv", "json")]
+            run.rows += cycle_rows(p, paper_case=paper_case)
+        run.files += write_cycle_figure(out, fig, paths)
     return run
 
 
@@ -419,26 +451,52 @@ def run_sinusoid(
     )
     run.timings[name] = time.perf_counter() - t0
     run.paths[name] = p
-    t = sinusoid_times(p, amplitude)
-    write_paths_csv(csv, [p], [t])
-    summary = path_summary(p)
-    summary["phases"] = output_phases(p, t)
-    summary["event_times"] = [float(t[[id(r) for r in p.results].index(id(e.result))]) for e in p.events]
-    write_json(out / f"{name}.json", summary)
-    plot_sinusoid(p, out / f"{name}.png", amplitude=amplitude)
-    run.files += [str(out / f"{name}.{ext}") for ext in ("png", "csv", "json")]
+    summary, files = write_sinusoid_figure(out, name, p, amplitude)
+    run.files += files
     paper_case = (psi_deg, eta, mu_wall, mu_clamp, amplitude) == (PSI_DEG, ETA, 0.5, MU_CLAMP, 0.3)
+    run.rows += sinusoid_rows(summary, paper_case=paper_case, cycles=cycles)
+    return run
+
+
+def write_sinusoid_figure(
+    out: str | FsPath, name: str, path: Path, amplitude: float
+) -> tuple[dict, list[str]]:
+    """``name``.csv (every equilibrium with its time t [input periods]), ``name``.json (the summary
+    with the ST/RB phases and the event times) and ``name``.png (:func:`plot_sinusoid`) in ``out``.
+
+    Returns
+    -------
+    (dict, list of str)
+        The summary written to the JSON file, and the files.
+    """
+    out = FsPath(out)
+    t = sinusoid_times(path, amplitude)
+    write_paths_csv(out / f"{name}.csv", [path], [t])
+    summary = path_summary(path)
+    summary["phases"] = output_phases(path, t)
+    index: dict[int, int] = {}
+    for i, r in enumerate(path.results):
+        index.setdefault(id(r), i)  # the first equilibrium that is the event's
+    summary["event_times"] = [float(t[index[id(e.result)]]) for e in path.events]
+    write_json(out / f"{name}.json", summary)
+    plot_sinusoid(path, out / f"{name}.png", amplitude=amplitude)
+    return summary, [str(out / f"{name}.{ext}") for ext in ("png", "csv", "json")]
+
+
+def sinusoid_rows(summary: dict, *, paper_case: bool, cycles: float) -> list[Row]:
+    """The Fig. 7 rows (output amplitude on the top and in the valley) from a sinusoid's summary;
+    checked against :data:`PAPER` if ``paper_case`` (the paper's parameters and amplitude 0.3 [r_o])
+    and the run reaches the extreme (a top needs half a period, a valley a whole one)."""
+    rows = []
     for key, q, needs in (
         ("output_top", "Fig. 7: output amplitude, top", 0.5),
         ("output_valley", "Fig. 7: output amplitude, valley", 1.0),
     ):
         if paper_case and cycles >= needs:
-            run.rows.append(Row.number(q, PAPER[key], summary[key], PRINTED))
+            rows.append(Row.number(q, PAPER[key], summary[key], PRINTED))
         else:
-            run.rows.append(
-                Row(q, "-", f"{summary[key] + 0.0:.5f}", "n/a", None, "settings differ from Fig. 7")
-            )
-    return run
+            rows.append(Row(q, "-", f"{summary[key] + 0.0:.5f}", "n/a", None, "settings differ from Fig. 7"))
+    return rows
 
 
 def _max_insertion_case(
@@ -458,6 +516,67 @@ def _max_insertion_case(
     write_json(out / f"{stem}.json", {**m.to_dict(), "units": UNITS})
     m.path.to_csv(out / f"{stem}.csv")
     return m, [str(out / f"{stem}.json"), str(out / f"{stem}.csv")]
+
+
+def threshold_row(th: dict, dl_c: float, dl_t: float) -> Row:
+    """The row of the threshold amplitude (Section 4.3, "below 0.16 ... the output end will not move").
+
+    Parameters
+    ----------
+    th : dict
+        The result of :func:`threshold_amplitude` (Fig. 7 settings).
+    dl_c, dl_t : float
+        Delta_l_max^(C) and |Delta_l_max^(T)| [r_o] with mu_l = 0.5, shown in the note: B first
+        slips where the input reaches the smaller of them.
+    """
+    tol = th["tol"]
+    return Row.number(
+        "Fig. 7 settings: amplitude below which the output never moves",
+        PAPER["threshold_amplitude"],
+        th["threshold"],
+        0.01 + tol,
+        f"paper: 'below 0.16' (about); one-cycle bisection to +-{tol / 2:g}; "
+        f"first slip on the {th['first_slip']} stroke; min(Delta_l_max^(C), Delta_l_max^(T)) "
+        f"= {min(dl_c, dl_t):.5f}",
+        digits=4,
+    )
+
+
+def section6_rows(m165: MaxInsertion, m120: MaxInsertion) -> list[Row]:
+    """The two cases quoted in Section 6 (eta = 0.8, mu_l = 0.5, mu_B = 0.3): psi = 165 deg gives
+    Delta_l_max^(C) = 0.159 in point contact, psi = 120 deg none (B slips at once)."""
+    rows = [
+        Row.number("psi = 165 deg, mu_B = 0.3, mu_l = 0.5: Delta_l_max^(C)", PAPER["dl_max_C_psi165_muB0.3"],
+                   m165.dl_max, PRINTED),
+        Row.text("psi = 165 deg, mu_B = 0.3, mu_l = 0.5: contact at protrusion", "point",
+                 m165.contact_at_protrusion),
+    ]  # fmt: skip
+    ours = "does not exist" if m120.dl_max is None else f"{m120.dl_max:.5f}"
+    rows.append(
+        Row.text(
+            "psi = 120 deg, mu_B = 0.3: Delta_l_max^(C)",
+            "does not exist",
+            ours,
+            f"B slips at once: mu_B = 0.3 < cot(psi/2) = {1 / math.tan(math.radians(60)):.4f}",
+        )
+    )
+    return rows
+
+
+def range_row(values: Sequence[float], note: str, *, psi_deg: float = PSI_DEG, eta: float = ETA) -> Row:
+    """Section 6: "In general, Delta_l_max^(C) is between psi(1-eta)/4 and psi(1-eta)/2" for
+    the values [r_o] of one channel (psi_deg [deg], eta)."""
+    psi = math.radians(psi_deg)
+    lo, hi = psi * (1 - eta) / 4, psi * (1 - eta) / 2
+    inside = all(lo <= v <= hi for v in values)
+    return Row(
+        "Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
+        f"[{lo:.4f}, {hi:.4f}]",
+        ", ".join(f"{v:.4f}" for v in values),
+        "inside" if inside else "outside",
+        inside,
+        note,
+    )
 
 
 def run_paper(
@@ -503,55 +622,16 @@ def run_paper(
         run.extra["threshold"] = th
         dl_c = run.paths["cycle_push_mu0.5"].meta["dl_max"]
         dl_t = abs(run.paths["cycle_pull_mu0.5"].meta["dl_max"])
-        run.rows.append(
-            Row.number(
-                "Fig. 7 settings: amplitude below which the output never moves",
-                PAPER["threshold_amplitude"],
-                th["threshold"],
-                0.01 + threshold_tol,
-                f"paper: 'below 0.16' (about); one-cycle bisection to +-{threshold_tol / 2:g}; "
-                f"first slip on the {th['first_slip']} stroke; min(Delta_l_max^(C), Delta_l_max^(T)) "
-                f"= {min(dl_c, dl_t):.5f}",
-                digits=4,
-            )
-        )
+        run.rows.append(threshold_row(th, dl_c, dl_t))
     t0 = time.perf_counter()
     m165, files = _max_insertion_case(out, 165.0, 0.3, 0.5, dF, discretisation, options, progress)
     run.files += files
-    run.rows.append(
-        Row.number("psi = 165 deg, mu_B = 0.3, mu_l = 0.5: Delta_l_max^(C)", PAPER["dl_max_C_psi165_muB0.3"],
-                   m165.dl_max, PRINTED)
-    )  # fmt: skip
-    run.rows.append(
-        Row.text("psi = 165 deg, mu_B = 0.3, mu_l = 0.5: contact at protrusion", "point",
-                 m165.contact_at_protrusion)
-    )  # fmt: skip
     m120, files = _max_insertion_case(out, 120.0, 0.3, 0.5, dF, discretisation, options, progress)
     run.files += files
-    ours = "does not exist" if m120.dl_max is None else f"{m120.dl_max:.5f}"
-    run.rows.append(
-        Row.text(
-            "psi = 120 deg, mu_B = 0.3: Delta_l_max^(C)",
-            "does not exist",
-            ours,
-            f"B slips at once: mu_B = 0.3 < cot(psi/2) = {1 / math.tan(math.radians(60)):.4f}",
-        )
-    )
+    run.rows += section6_rows(m165, m120)
     run.timings["max_insertion_cases"] = time.perf_counter() - t0
-    psi = math.radians(PSI_DEG)
-    lo, hi = psi * (1 - ETA) / 4, psi * (1 - ETA) / 2
     vals = [abs(run.paths[f"cycle_push_mu{m:g}"].meta["dl_max"]) for m in (0.0, 0.5)]
-    inside = all(lo <= v <= hi for v in vals)
-    run.rows.append(
-        Row(
-            "Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
-            f"[{lo:.4f}, {hi:.4f}]",
-            ", ".join(f"{v:.4f}" for v in vals),
-            "inside" if inside else "outside",
-            inside,
-            "Section 6; mu_l = 0 and 0.5",
-        )
-    )
+    run.rows.append(range_row(vals, "Section 6; mu_l = 0 and 0.5"))
     run.timings["total"] = time.perf_counter() - t_start
     table = format_table(run.rows)
     atomic_write_text(out / "paper_table.txt", table + "\n")
