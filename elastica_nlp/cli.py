@@ -41,6 +41,7 @@ from ._validate import check_count, check_positive
 from ._version import __version__
 from .channels import Channel, CircularChannel, load_channel
 from .checkpoint import checkpoint_info
+from .cli_reproduce import add_parser as add_reproduce_parser
 from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
@@ -258,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     _add_numerics(p)
     p.set_defaults(func=_cmd_paper)
+    add_reproduce_parser(sub)
     return parser
 
 

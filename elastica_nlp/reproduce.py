@@ -1,0 +1,496 @@
+"""The whole paper in one run: Figs 5, 6, 7, 9, 10 and 11 and every value Liu & Chen (2012) print,
+against ours (``elastica-nlp reproduce --out DIR``).
+
+:func:`reproduce` splits the work into independent jobs (the four load-unload cycles of Figs 5-6,
+the Fig. 7 sinusoid and the one with mu_B = 0.5 of Section 4.3, the threshold-amplitude bisection,
+every maximal insertion of Figs 9-11, and per curve the location of its ● and ■), runs them in a
+process pool (or serially), and only then writes the figures, their data and ``report.md`` from
+the results in a fixed order. Each job is computed from scratch from its arguments, so the files
+are the same bytes whatever the number of workers and the order in which jobs finish.
+
+All quantities are dimensionless (Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2),
+work / (EI/r_o); friction coefficients and the clamp ratio |P_B|/|Q_B| are pure numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path as FsPath
+from typing import Any
+
+from ._validate import check_count, check_finite, check_optional
+from .inputs import CircularChannel, Discretisation, Friction
+from .io import write_csv, write_json
+from .paper import (
+    ETA,
+    MU_CLAMP,
+    PSI_DEG,
+    UNITS,
+    Row,
+    cycle_rows,
+    range_row,
+    section6_rows,
+    sinusoid_rows,
+    threshold_amplitude,
+    threshold_row,
+    write_cycle_figure,
+    write_sinusoid_figure,
+)
+from .parameter_study import (
+    FIGURES,
+    TEXT_CASES,
+    Study,
+    case_row,
+    insertion_case,
+    locate_line_onset,
+    locate_onset,
+    mu_grid,
+    study_cases,
+    study_curves,
+    text_case,
+)
+from .paths import Path, load_unload, max_insertion, sinusoid
+from .report import write_report
+from .section4 import cycle_comparison_rows, fig7_rows, low_clamp_rows
+from .section6 import study_rows
+from .study_figures import write_study_figure
+
+__all__ = ["ReproduceSettings", "ReproduceRun", "reproduce", "default_workers", "FIGURE_FILES"]
+
+Progress = Callable[[str], None]
+
+#: The PNG of each of the paper's figures, as :func:`reproduce` names them (CSV and JSON beside).
+FIGURE_FILES = {
+    "Fig. 5": "fig5_push.png",
+    "Fig. 6": "fig6_pull.png",
+    "Fig. 7": "fig7_sinusoid.png",
+    **{f.name.replace("fig", "Fig. "): f"{f.stem}.png" for f in FIGURES},
+}
+#: Input amplitude of Fig. 7 [r_o], and mu_B of the Section 4.3 remark ("if mu_B is reduced to 0.5").
+AMPLITUDE, LOW_MU_CLAMP = 0.3, 0.5
+#: The smallest --mu-max: every Fig. 9 curve needs values above its threshold cot(psi/2), the
+#: largest of which is cot(60 deg) at psi = 120 deg.
+MU_MAX_MIN = 1.0 / math.tan(math.radians(60.0))
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Resolution of a :func:`reproduce` run (none of it changes which transitions occur: they are
+    located exactly; it sets how finely the curves are drawn and how tight the bisections are).
+
+    Parameters
+    ----------
+    points : int
+        Values of mu_B per curve of Figs 9-11, evenly from 0 to ``mu_max`` (>= 2).
+    mu_max : float
+        Largest mu_B [-] of Figs 9-11; above cot(60 deg) = 0.57735, the threshold of psi = 120 deg.
+    dF : float
+        Force increment [EI/r_o^2] of the cycles of Figs 5-6 (the paper's 0.1). The maximal
+        insertions of Figs 9-11 and Section 6 keep :func:`~elastica_nlp.paths.max_insertion`'s own
+        grid (steps of 0.1 growing by 25 % of |F_A|).
+    steps_per_quarter : int
+        Samples per quarter period of the Fig. 7 sinusoid (two periods, amplitude 0.3 r_o).
+    threshold_tol : float
+        Final bracket [r_o] of the bisection for the input amplitude below which the output never moves.
+    threshold_steps_per_quarter : int
+        Samples per quarter period of each one-cycle run of that bisection.
+    onset_tol : float
+        Final bracket [-] of the bisection for the threshold mu_B (● of Figs 9-11).
+    line_delta : float
+        Offset [-] of the two runs that confirm the ■ of Figs 9-11 (point contact at ■ - delta,
+        line contact at ■ + delta).
+    nodes, substeps : int, optional
+        Discretisation of every equilibrium (default :class:`~elastica_nlp.inputs.Discretisation`).
+    """
+
+    points: int = 16
+    mu_max: float = 1.5
+    dF: float = 0.1
+    steps_per_quarter: int = 12
+    threshold_tol: float = 1e-3
+    threshold_steps_per_quarter: int = 4
+    onset_tol: float = 1e-7
+    line_delta: float = 1e-3
+    nodes: int | None = None
+    substeps: int | None = None
+
+    def __post_init__(self) -> None:
+        check_count("points", self.points, 2)
+        mu_max = check_finite("mu_max", self.mu_max)
+        if not mu_max > MU_MAX_MIN:
+            raise ValueError(
+                f"mu_max must exceed cot(60 deg) = {MU_MAX_MIN:.5f} [-] (the threshold mu_B of the "
+                f"psi = 120 deg curve of Fig. 9), got {self.mu_max!r}"
+            )
+        for name, unit in (
+            ("dF", "EI/r_o^2"),
+            ("threshold_tol", "r_o"),
+            ("onset_tol", "-"),
+            ("line_delta", "-"),
+        ):
+            v = check_finite(name, getattr(self, name), unit)
+            if v <= 0:
+                raise ValueError(f"{name} must be > 0 [{unit}], got {v!r}")
+        check_count("steps_per_quarter", self.steps_per_quarter, 1)
+        check_count("threshold_steps_per_quarter", self.threshold_steps_per_quarter, 1)
+        self.discretisation()  # nodes, substeps checked by Discretisation
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> ReproduceSettings:
+        """A coarse run for tests and a first look: 4 mu_B values per curve, force steps of 0.5 in
+        Figs 5-6, 8 samples per quarter period of Fig. 7, the threshold amplitude to 0.01 r_o. The
+        checks are the same. (Fewer samples per quarter period are slower, not faster: every
+        transition inside a longer step is located by more solves.)"""
+        kw: dict[str, Any] = {"points": 4, "dF": 0.5, "steps_per_quarter": 8, "threshold_tol": 0.01}
+        return cls(**{**kw, **overrides})
+
+    def discretisation(self) -> Discretisation | None:
+        """The :class:`Discretisation` of ``nodes``/``substeps``, None for the default."""
+        kw = {k: v for k, v in (("nodes", self.nodes), ("substeps", self.substeps)) if v is not None}
+        return Discretisation(**kw) if kw else None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def command(self) -> str:
+        """The ``elastica-nlp reproduce`` command line with these settings (``--out`` aside), or a
+        note that they are not all command-line options."""
+        quick = self.quick()
+        for base, flag in ((ReproduceSettings(), ""), (quick, " --quick")):
+            cli = {"points": "--points", "mu_max": "--mu-max", "nodes": "--nodes", "substeps": "--substeps"}
+            rest = {k: v for k, v in self.to_dict().items() if k not in cli}
+            if rest != {k: v for k, v in base.to_dict().items() if k not in cli}:
+                continue
+            extra = "".join(
+                f" {o} {getattr(self, k):g}" for k, o in cli.items() if getattr(self, k) != getattr(base, k)
+            )
+            return f"elastica-nlp reproduce{flag}{extra}"
+        return "elastica_nlp.reproduce.reproduce(settings=...)"
+
+
+@dataclass
+class ReproduceRun:
+    """What :func:`reproduce` did: table rows, files written, timings [s] (printed, never written),
+    the settings, the number of worker processes and jobs, and the computed Figs 9-11 (``study``)."""
+
+    rows: list[Row]
+    files: list[str]
+    settings: ReproduceSettings
+    workers: int
+    timings: dict[str, float] = field(default_factory=dict)
+    jobs: int = 0
+    study: Study | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True if no checked row disagrees with the paper."""
+        return all(r.ok is not False for r in self.rows)
+
+    @property
+    def failed(self) -> list[Row]:
+        return [r for r in self.rows if r.ok is False]
+
+
+# -- jobs ------------------------------------------------------------------------------------------
+def _paper_channel() -> CircularChannel:
+    return CircularChannel.from_degrees(PSI_DEG, ETA)
+
+
+def _cycle(direction: str, mu_wall: float, dF: float, disc: Discretisation | None) -> Path:
+    return load_unload(
+        _paper_channel(), Friction(mu_wall, MU_CLAMP), direction=direction, dF=dF, discretisation=disc
+    )
+
+
+def _sinusoid(mu_clamp: float, steps_per_quarter: int, disc: Discretisation | None) -> Path:
+    return sinusoid(
+        _paper_channel(),
+        Friction(0.5, mu_clamp),
+        amplitude=AMPLITUDE,
+        cycles=2.0,
+        steps_per_quarter=steps_per_quarter,
+        discretisation=disc,
+    )
+
+
+def _threshold(tol: float, steps_per_quarter: int, disc: Discretisation | None) -> dict:
+    return threshold_amplitude(
+        _paper_channel(),
+        Friction(0.5, MU_CLAMP),
+        tol=tol,
+        steps_per_quarter=steps_per_quarter,
+        discretisation=disc,
+    )
+
+
+def _text_case(psi_deg: float, mu_clamp: float, disc: Discretisation | None):
+    c = text_case(psi_deg, mu_clamp)
+    return max_insertion(
+        CircularChannel.from_degrees(psi_deg, c["eta"]),
+        Friction(c["mu_wall"], mu_clamp),
+        direction="push",
+        discretisation=disc,
+    )
+
+
+@dataclass(frozen=True)
+class _Job:
+    key: tuple
+    func: Callable
+    kwargs: dict
+    #: rough cost [s], to start the long jobs first (the results do not depend on it)
+    cost: float
+    label: str
+
+
+def _run_job(job: _Job) -> tuple[tuple, Any, float]:
+    t0 = time.perf_counter()
+    result = job.func(**job.kwargs)
+    return job.key, result, time.perf_counter() - t0
+
+
+def _jobs(s: ReproduceSettings) -> list[_Job]:
+    disc = s.discretisation()
+    jobs = [
+        _Job(
+            ("threshold",),
+            _threshold,
+            {"tol": s.threshold_tol, "steps_per_quarter": s.threshold_steps_per_quarter, "disc": disc},
+            6.0,
+            "Fig. 7 settings: threshold amplitude",
+        ),
+        _Job(
+            ("sinusoid", MU_CLAMP),
+            _sinusoid,
+            {"mu_clamp": MU_CLAMP, "steps_per_quarter": s.steps_per_quarter, "disc": disc},
+            3.5,
+            "Fig. 7 sinusoid",
+        ),
+        _Job(
+            ("sinusoid", LOW_MU_CLAMP),
+            _sinusoid,
+            {"mu_clamp": LOW_MU_CLAMP, "steps_per_quarter": s.steps_per_quarter, "disc": disc},
+            1.5,
+            "Section 4.3 sinusoid, mu_B = 0.5",
+        ),
+    ]
+    for direction, cost in (("pull", 1.5), ("push", 0.6)):
+        for mu in (0.0, 0.5):
+            fig = "Fig. 5" if direction == "push" else "Fig. 6"
+            jobs.append(
+                _Job(
+                    ("cycle", direction, mu),
+                    _cycle,
+                    {"direction": direction, "mu_wall": mu, "dF": s.dF, "disc": disc},
+                    cost * (1 + mu),
+                    f"{fig} cycle, mu_l = {mu:g}",
+                )
+            )
+    for c in study_curves(FIGURES):
+        name = f"psi = {c['psi_deg']:g}, eta = {c['eta']:g}, mu_l = {c['mu_wall']:g}"
+        jobs.append(
+            _Job(
+                ("onset", c["psi_deg"], c["eta"], c["mu_wall"]),
+                locate_onset,
+                {"curve": c, "mu_max": s.mu_max, "tol": s.onset_tol, "discretisation": disc},
+                1.0,
+                f"Figs 9-11 threshold (●), {name}",
+            )
+        )
+        jobs.append(
+            _Job(
+                ("line", c["psi_deg"], c["eta"], c["mu_wall"]),
+                locate_line_onset,
+                {"curve": c, "mu_top": s.mu_max, "delta": s.line_delta, "discretisation": disc},
+                1.0,
+                f"Figs 9-11 point -> line (■), {name}",
+            )
+        )
+    for psi, mb in TEXT_CASES:
+        jobs.append(
+            _Job(
+                ("text", psi, mb),
+                _text_case,
+                {"psi_deg": psi, "mu_clamp": mb, "disc": disc},
+                0.3,
+                f"Section 6: psi = {psi:g}, mu_B = {mb:g}",
+            )
+        )
+    for c in study_cases(FIGURES, mu_grid(s.points, s.mu_max), text=False):
+        jobs.append(
+            _Job(
+                ("case", c["psi_deg"], c["eta"], c["mu_wall"], c["mu_clamp"]),
+                insertion_case,
+                {"case": c, "discretisation": disc},
+                0.2,
+                f"Figs 9-11 psi = {c['psi_deg']:g}, eta = {c['eta']:g}, mu_l = {c['mu_wall']:g}, "
+                f"mu_B = {c['mu_clamp']:.4g}",
+            )
+        )
+    return sorted(jobs, key=lambda j: -j.cost)  # stable: equal costs keep their order
+
+
+def _compute(jobs: list[_Job], workers: int, progress: Progress | None) -> tuple[dict, dict]:
+    """Run the jobs; results and seconds by key. The first failing job's exception is raised."""
+    results: dict[tuple, Any] = {}
+    seconds: dict[tuple, float] = {}
+    labels = {j.key: j.label for j in jobs}
+
+    def done(key: tuple, result: Any, dt: float) -> None:
+        results[key], seconds[key] = result, dt
+        if progress:
+            progress(f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt:.1f} s)")
+
+    if workers == 1:
+        for j in jobs:
+            done(*_run_job(j))
+        return results, seconds
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(_run_job, j) for j in jobs}
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                for f in finished:
+                    done(*f.result())  # re-raises a job's exception
+        finally:
+            for f in pending:
+                f.cancel()
+    return results, seconds
+
+
+# -- the run ---------------------------------------------------------------------------------------------
+def default_workers() -> int:
+    """The cores available to this process (the default number of worker processes)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def reproduce(
+    out: str | os.PathLike,
+    *,
+    settings: ReproduceSettings | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> ReproduceRun:
+    """Reproduce Figs 5, 6, 7, 9, 10 and 11 of Liu & Chen (2012) and tabulate every printed value.
+
+    Parameters
+    ----------
+    out : path-like
+        Folder (created) for ``fig5_push``, ``fig6_pull``, ``fig7_sinusoid``, ``fig9_span_angle``,
+        ``fig10_gap_ratio``, ``fig11_wall_friction`` (.png, .csv, .json each), the data of the other
+        quoted cases, ``report.md`` and ``report.json``.
+    settings : ReproduceSettings, optional
+        Resolution (default :class:`ReproduceSettings()`, about a minute on 2 cores;
+        :meth:`ReproduceSettings.quick` for a coarse run).
+    workers : int, optional
+        Processes (default: the cores available to this process; 1: serial, in this process).
+        The files do not depend on it.
+    progress : callable, optional
+        Called with one line of text per finished job.
+
+    Returns
+    -------
+    ReproduceRun
+        ``rows`` of the table (``ok`` True/False where checked, None where only reported), the
+        files, and the timings [s] by part (``wall``, ``compute``, ``write``, and the summed job
+        times of each part).
+
+    Raises
+    ------
+    StepperError
+        If a path of Figs 5-7 or a Section 6 case cannot be followed (a maximal insertion of
+        Figs 9-11 that fails is a row of its own instead).
+    """
+    t_start = time.perf_counter()
+    settings = check_optional("settings", settings, ReproduceSettings) or ReproduceSettings()
+    workers = default_workers() if workers is None else check_count("workers", workers, 1)
+    out = FsPath(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = _jobs(settings)
+    if progress:
+        progress(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
+    results, seconds = _compute(jobs, workers, progress)
+    t_computed = time.perf_counter()
+
+    files: list[str] = []
+    rows: list[Row] = []
+    cycles = {(k[1], k[2]): v for k, v in results.items() if k[0] == "cycle"}
+    for direction, fig in (("push", "fig5_push"), ("pull", "fig6_pull")):
+        paths = [cycles[(direction, mu)] for mu in (0.0, 0.5)]
+        for p in paths:
+            rows += cycle_rows(p, paper_case=True)
+        files += write_cycle_figure(out, fig, paths)
+    rows += cycle_comparison_rows(cycles)
+
+    fig7 = results[("sinusoid", MU_CLAMP)]
+    summary, f = write_sinusoid_figure(out, "fig7_sinusoid", fig7, AMPLITUDE)
+    files += f
+    rows += sinusoid_rows(summary, paper_case=True, cycles=2.0)
+    rows += fig7_rows(fig7, summary)
+    th = results[("threshold",)]
+    write_json(out / "fig7_threshold.json", {**th, "units": UNITS})
+    write_csv(out / "fig7_threshold.csv", th["evaluations"])
+    files += [str(out / "fig7_threshold.json"), str(out / "fig7_threshold.csv")]
+    rows.append(
+        threshold_row(th, cycles[("push", 0.5)].meta["dl_max"], abs(cycles[("pull", 0.5)].meta["dl_max"]))
+    )
+    low = results[("sinusoid", LOW_MU_CLAMP)]
+    low_summary, f = write_sinusoid_figure(out, "sinusoid_muB0.5", low, AMPLITUDE)
+    files += f
+    rows += low_clamp_rows(low, low_summary, summary)
+
+    text = {(k[1], k[2]): v for k, v in results.items() if k[0] == "text"}
+    for (psi, mb), m in text.items():
+        stem = out / f"max_insertion_psi{psi:g}_muB{mb:g}"
+        write_json(f"{stem}.json", {**m.to_dict(), "units": UNITS})
+        m.path.to_csv(f"{stem}.csv")
+    files += [
+        str(out / f"max_insertion_psi{p:g}_muB{m:g}.{e}") for p, m in TEXT_CASES for e in ("json", "csv")
+    ]
+    rows += section6_rows(text[(165.0, 0.3)], text[(120.0, 0.3)])
+    dl_c = [abs(cycles[("push", mu)].meta["dl_max"]) for mu in (0.0, 0.5)]
+    rows.append(range_row(dl_c, "Section 6; Fig. 5, mu_l = 0 and 0.5"))
+
+    cases = {k[1:]: v for k, v in results.items() if k[0] == "case"}
+    for (psi, mb), m in text.items():
+        c = text_case(psi, mb)
+        cases[(c["psi_deg"], c["eta"], c["mu_wall"], c["mu_clamp"])] = case_row(c, m)
+    study = Study(
+        figures=FIGURES,
+        grid=mu_grid(settings.points, settings.mu_max),
+        cases={tuple(round(float(x), 12) for x in k): cases[k] for k in sorted(cases)},
+        onsets={tuple(round(float(x), 12) for x in k[1:]): v for k, v in results.items() if k[0] == "onset"},
+        lines={tuple(round(float(x), 12) for x in k[1:]): v for k, v in results.items() if k[0] == "line"},
+        mu_max=settings.mu_max,
+    )
+    for fig in FIGURES:
+        files += write_study_figure(study, fig, out)
+    rows += study_rows(study)
+
+    run = ReproduceRun(
+        rows=rows, files=files, settings=settings, workers=workers, jobs=len(jobs), study=study
+    )
+    files += write_report(out, run, study)
+    t_end = time.perf_counter()
+    groups = {
+        "cycle": "Figs 5-6 cycles",
+        "sinusoid": "Fig. 7 and mu_B = 0.5 sinusoids",
+        "threshold": "threshold amplitude",
+        "text": "Section 6 cases",
+        "case": "Figs 9-11 cases",
+        "onset": "Figs 9-11 ● bisections",
+        "line": "Figs 9-11 ■ location",
+    }
+    for kind, name in groups.items():  # in this order, whatever order the jobs finished in
+        n = sum(1 for k in seconds if k[0] == kind)
+        run.timings[f"{name} ({n} jobs)"] = sum(dt for k, dt in seconds.items() if k[0] == kind)
+    run.timings.update(wall=t_end - t_start, compute=t_computed - t_start, write=t_end - t_computed)
+    return run
