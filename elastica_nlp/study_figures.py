@@ -10,6 +10,7 @@ from pathlib import Path as FsPath
 
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.transforms import offset_copy
 
 from .io import write_csv, write_json
 from .paper import PAPER, UNITS
@@ -48,7 +49,9 @@ def plot_study_figure(study: Study, fig: StudyFigure, out_png: str | FsPath) -> 
         zero = [
             r["mu_clamp"] for r in study.curve_cases(fig, v) if r["status"] == "ok" and r["dl_max"] is None
         ]
-        ax.plot(zero, [0.0] * len(zero), "x", color=c, ms=7, mew=1.6)
+        # B slips at once on several curves at the same mu_B: stack their crosses downwards from zero
+        below = offset_copy(ax.transData, fig=f, y=-5.0 * i, units="points")
+        ax.plot(zero, [0.0] * len(zero), "x", color=c, ms=6, mew=1.5, transform=below, clip_on=False)
         err = [r["mu_clamp"] for r in study.curve_cases(fig, v) if r["status"] != "ok"]
         ax.plot(err, [0.0] * len(err), "*", color=c, ms=11)
         label = param_tex(fig.vary, v)
@@ -76,7 +79,8 @@ def plot_study_figure(study: Study, fig: StudyFigure, out_png: str | FsPath) -> 
                 arrowprops={"arrowstyle": "-", "color": "0.4"},
             )
     ax.set_xlim(-0.02 * study.mu_max, 1.02 * study.mu_max)
-    ax.set_ylim(bottom=-0.006)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(-0.05 * hi, hi)  # room for the stacked crosses
     ax.set_xlabel(r"friction coefficient at clamp B, $\mu_B$ [-]", fontsize=11)
     ax.set_ylabel(r"maximal insertion $\Delta l_{max}^{(C)}$ [$r_o$]", fontsize=11)
     ax.grid(alpha=0.3)
@@ -115,7 +119,7 @@ def plot_study_figure(study: Study, fig: StudyFigure, out_png: str | FsPath) -> 
             color="0.3",
             ls="none",
             mew=1.6,
-            label=r"B slips at once: $\Delta l_{max}^{(C)}$ = 0 (does not exist)",
+            label=r"B slips at once: $\Delta l_{max}^{(C)}$ = 0 (does not exist; stacked by curve)",
         ),
     ]
     ax.add_artist(leg)

@@ -1,0 +1,272 @@
+"""``elastica-nlp reproduce`` (issue 10, item 1): every figure, data file and the report from a quick
+run, the report's verdicts, serial = parallel bit for bit, and the checks failing on wrong data.
+
+The paper's values (Liu & Chen 2012, Sections 4 and 6) are printed to three decimals; the rows
+check them to half a unit of the last digit (elastica_nlp.paper.PRINTED). The quick run differs
+from the default only in resolution (transitions are located exactly), so its verdicts are the
+default run's.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import re
+
+import pytest
+
+from elastica_nlp.cli import main
+from elastica_nlp.paper import Row
+from elastica_nlp.parameter_study import curve_key
+from elastica_nlp.reproduce import FIGURE_FILES, ReproduceRun, ReproduceSettings, reproduce
+from elastica_nlp.section6 import study_rows
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+#: The six figures, each with its CSV and JSON.
+FIGURE_STEMS = [
+    "fig5_push",
+    "fig6_pull",
+    "fig7_sinusoid",
+    "fig9_span_angle",
+    "fig10_gap_ratio",
+    "fig11_wall_friction",
+]
+OTHER_FILES = [
+    "fig7_threshold.json",
+    "fig7_threshold.csv",
+    "sinusoid_muB0.5.png",
+    "sinusoid_muB0.5.csv",
+    "sinusoid_muB0.5.json",
+    "max_insertion_psi165_muB0.3.json",
+    "max_insertion_psi165_muB0.3.csv",
+    "max_insertion_psi120_muB0.3.json",
+    "max_insertion_psi120_muB0.3.csv",
+    "report.md",
+    "report.json",
+]
+
+#: Rows that must be checked and agree (the paper's printed values and statements).
+CHECKED = [
+    "Delta_l_max^(C), mu_l = 0",
+    "Delta_l_max^(C), mu_l = 0.5",
+    "Delta_l_max^(T), mu_l = 0",
+    "Delta_l_max^(T), mu_l = 0.5",
+    "Fig. 5 mu_l = 0.5: loading",
+    "Fig. 5 mu_l = 0.5: unloading",
+    "Fig. 6 mu_l = 0.5: loading",
+    "Fig. 6 mu_l = 0.5: unloading",
+    "Fig. 5 mu_l = 0: energy dissipated per cycle",
+    "Fig. 5 mu_l = 0.5: energy dissipated per cycle",
+    "Fig. 7: output amplitude, top",
+    "Fig. 7: output amplitude, valley",
+    "Fig. 7: output end stuck (ST) / rigid body (RB) up to R2",
+    "Fig. 7 settings: amplitude below which the output never moves",
+    "Fig. 7 settings with mu_B = 0.5: line contact on the walls",
+    "psi = 165 deg, mu_B = 0.3, mu_l = 0.5: Delta_l_max^(C)",
+    "psi = 165 deg, mu_B = 0.3, mu_l = 0.5: contact at protrusion",
+    "psi = 120 deg, mu_B = 0.3: Delta_l_max^(C)",
+    "Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
+    "Fig. 9: threshold mu_B (●) = cot(psi/2)",
+    "Fig. 10: threshold mu_B (●) independent of eta, = cot(psi/2)",
+    "Fig. 11: threshold mu_B (●) independent of mu_l, = cot(psi/2)",
+    "Fig. 11: Delta_l_max^(C) at ● independent of mu_l",
+    "Fig. 9: Delta_l_max^(C) against psi, same mu_B",
+    "Fig. 10: Delta_l_max^(C) against eta, same mu_B",
+    "Fig. 11: Delta_l_max^(C) against mu_l, same mu_B",
+    "Section 6: Delta_l_max^(C) grows with mu_B (every curve)",
+    "Figs 9-11: point contact at protrusion between ● and ■, line contact beyond ■",
+    "Figs 9-11: Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
+]
+#: Rows reported without a verdict (the paper states nothing to check, or nothing unambiguous).
+REPORTED = ["Fig. 6 mu_l = 0: unloading", "Fig. 7 settings with mu_B = 0.5: output amplitude, top / valley"]
+
+
+# -- fast: settings and the command line ---------------------------------------------------------------
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"points": 1}, "points must be an integer >= 2"),
+        ({"mu_max": 0.5}, "mu_max must exceed cot(60 deg) = 0.57735"),
+        ({"threshold_tol": 0.0}, "threshold_tol must be > 0 [r_o]"),
+        ({"nodes": 1}, "nodes"),
+    ],
+)
+def test_settings_are_checked(kw, needle) -> None:
+    with pytest.raises(ValueError, match=re.escape(needle)):
+        ReproduceSettings(**kw)
+
+
+def test_settings_command_line() -> None:
+    assert ReproduceSettings().command() == "elastica-nlp reproduce"
+    assert ReproduceSettings.quick().command() == "elastica-nlp reproduce --quick"
+    assert ReproduceSettings.quick(points=5).command() == "elastica-nlp reproduce --quick --points 5"
+    assert ReproduceSettings(mu_max=2.0, nodes=64).command() == "elastica-nlp reproduce --mu-max 2 --nodes 64"
+    assert ReproduceSettings(onset_tol=1e-6).command().startswith("elastica_nlp.reproduce.reproduce(")
+
+
+def _no_computation(monkeypatch):
+    import elastica_nlp.cli_reproduce as cr
+
+    def boom(*a, **k):
+        raise AssertionError("the computation started")
+
+    monkeypatch.setattr(cr, "reproduce", boom)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--points", "1"], "points must be an integer >= 2 [count], got 1 (option --points)"),
+        (["--mu-max", "0.3"], "(option --mu-max)"),
+        (["--workers", "0"], "workers must be an integer >= 1 [count], got 0 (option --workers)"),
+        (["--point", "3"], "unrecognized arguments: --point 3"),
+    ],
+)
+def test_bad_input_is_refused_before_computing(tmp_path, capsys, monkeypatch, argv, needle) -> None:
+    _no_computation(monkeypatch)
+    rc = main(["reproduce", "--out", str(tmp_path / "r"), "-q", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_out_that_is_a_file_is_refused(tmp_path, capsys, monkeypatch) -> None:
+    _no_computation(monkeypatch)
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["reproduce", "--out", str(f), "-q"]) == 2
+    assert "is a file" in capsys.readouterr().err
+
+
+def test_a_disagreement_exits_with_status_1(tmp_path, capsys, monkeypatch) -> None:
+    import elastica_nlp.cli_reproduce as cr
+
+    def fake(out, *, settings, workers, progress):
+        rows = [Row.number("a value", 0.165, 0.170, 0.0005), Row.text("a sequence", "a-b", "a-b")]
+        return ReproduceRun(
+            rows=rows,
+            files=[],
+            settings=settings,
+            workers=1,
+            jobs=0,
+            timings={"wall": 0.0, "compute": 0.0, "write": 0.0},
+        )
+
+    monkeypatch.setattr(cr, "reproduce", fake)
+    rc = main(["reproduce", "--out", str(tmp_path), "-q"])
+    cap = capsys.readouterr()
+    assert rc == 1
+    assert "differs from the paper: a value" in cap.err and "1 of 2 checked values agree" in cap.out
+
+
+# -- slow: a quick run, in two worker processes, through the command line ---------------------------
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce_quick")
+    rc = main(["reproduce", "--quick", "--out", str(out), "--workers", "2", "-q", "--json"])
+    return rc, out
+
+
+@pytest.mark.slow
+def test_quick_run_writes_every_figure_data_file_and_the_report(quick_run) -> None:
+    rc, out = quick_run
+    assert rc == 0
+    for stem in FIGURE_STEMS:
+        assert (out / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
+        json.loads((out / f"{stem}.json").read_text())
+        with open(out / f"{stem}.csv", newline="") as fh:
+            assert len(list(csv.DictReader(fh))) > 0, stem
+    for name in OTHER_FILES:
+        f = out / name
+        assert f.is_file() and f.stat().st_size > 0, name
+    assert sorted(FIGURE_FILES.values()) == sorted(f"{s}.png" for s in FIGURE_STEMS)
+    report = (out / "report.md").read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    assert sorted(links) == sorted(f"{s}.png" for s in FIGURE_STEMS)  # embedded, relative
+    for target in re.findall(r"\]\(([^)]+)\)", report):
+        assert (out / target).is_file(), target
+    for word in (
+        "| # | quantity | paper | ours | difference | check |",
+        "## Settings",
+        "## Software",
+        "casadi",
+        "numpy",
+        "scipy",
+        "matplotlib",
+        "elastica_nlp",
+        "python",
+        "`elastica-nlp reproduce --quick`",
+    ):
+        assert word in report, word
+    assert "wall time" not in report  # the report holds no timings: the same run writes the same bytes
+
+
+@pytest.mark.slow
+def test_quick_run_verdicts(quick_run) -> None:
+    rc, out = quick_run
+    d = json.loads((out / "report.json").read_text())
+    rows = {r["quantity"]: r for r in d["rows"]}
+    for q in CHECKED:
+        assert rows[q]["ok"] is True, (q, rows[q])
+    for q in REPORTED:
+        assert rows[q]["ok"] is None, (q, rows[q])
+    assert d["all_ok"] is True and d["failed"] == [] and d["checked"] >= len(CHECKED)
+    # the four maximal insertions and the Section 6 case, to the paper's printed digits
+    for q, paper in (
+        ("Delta_l_max^(C), mu_l = 0", 0.165),
+        ("Delta_l_max^(C), mu_l = 0.5", 0.174),
+        ("Delta_l_max^(T), mu_l = 0", 0.164),
+        ("Delta_l_max^(T), mu_l = 0.5", 0.168),
+        ("psi = 165 deg, mu_B = 0.3, mu_l = 0.5: Delta_l_max^(C)", 0.159),
+    ):
+        assert rows[q]["ours_value"] == pytest.approx(paper, abs=5e-4)
+    # the table in report.md has the same verdicts
+    report = (out / "report.md").read_text()
+    for i, r in enumerate(d["rows"], 1):
+        line = next(x for x in report.splitlines() if x.startswith(f"| {i} | "))
+        assert line.endswith({True: "| ok |", False: "| **FAIL** |", None: "| - |"}[r["ok"]]), line
+
+
+@pytest.mark.slow
+def test_figs_9_11_markers(quick_run) -> None:
+    """● at cot(psi/2) to the bisection bracket; ■ confirmed; point contact at protrusion from ●
+    to ■ and line contact beyond, in the figure's data."""
+    _, out = quick_run
+    for stem in ("fig9_span_angle", "fig10_gap_ratio", "fig11_wall_friction"):
+        d = json.loads((out / f"{stem}.json").read_text())
+        for c in d["curves"]:
+            on, ln = c["onset"], c["line_onset"]
+            assert on["found"] and on["lo"] < on["cot_psi_2"] < on["hi"] and on["hi"] - on["lo"] <= 1e-7
+            assert ln["found"] and ln["confirmed"] and ln["ratio_monotone"]
+            assert ln["below"]["contact"] == "point" and ln["above"]["contact"] == "line"
+            for p in c["points"]:
+                if p["role"] == "case":
+                    assert p["contact"] == ("point" if p["mu_clamp"] < ln["mu_clamp"] else "line"), (stem, p)
+
+
+@pytest.mark.slow
+def test_serial_and_parallel_runs_write_the_same_bytes(quick_run, tmp_path) -> None:
+    _, parallel = quick_run
+    run = reproduce(tmp_path, settings=ReproduceSettings.quick(), workers=1)
+    assert run.ok and run.workers == 1
+    names = sorted(p.name for p in parallel.iterdir())
+    assert names == sorted(p.name for p in tmp_path.iterdir())
+    differ = [n for n in names if (parallel / n).read_bytes() != (tmp_path / n).read_bytes()]
+    assert differ == []
+    # the checks can fail: wrong data gives FAIL rows
+    study = copy.deepcopy(run.study)
+    key = curve_key({"psi_deg": 150.0, "eta": 0.8, "mu_wall": 0.5})  # on all three figures
+    study.onsets[key]["threshold"] += 1e-4  # a ● away from cot(psi/2)
+    case = next(k for k, r in study.cases.items() if k[:3] == key and r["contact"] == "line")
+    study.cases[case]["contact"] = "point"  # point contact beyond ■
+    study.cases[case]["dl_max"] = 0.0  # and a Delta_l_max that falls with mu_B
+    failed = {r.quantity for r in study_rows(study) if r.ok is False}
+    assert {
+        "Fig. 9: threshold mu_B (●) = cot(psi/2)",
+        "Fig. 10: threshold mu_B (●) independent of eta, = cot(psi/2)",
+        "Fig. 11: threshold mu_B (●) independent of mu_l, = cot(psi/2)",
+        "Figs 9-11: point contact at protrusion between ● and ■, line contact beyond ■",
+        "Section 6: Delta_l_max^(C) grows with mu_B (every curve)",
+        "Figs 9-11: Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
+    } <= failed
