@@ -114,11 +114,11 @@ def _cmd_reproduce(args: argparse.Namespace, progress) -> int:
         print(format_table(run.rows))
         print()
         t = run.timings
-        parts = ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k not in ("wall", "compute", "write"))
+        parts = ", ".join(f"{k} ({v['jobs']}) {v['cpu']:.1f} s" for k, v in run.parts.items())
         print(
             f"wall time {t['wall']:.1f} s with {run.workers} worker(s): computing {t['compute']:.1f} s, "
-            f"writing files and figures {t['write']:.1f} s; {run.jobs} jobs, time per part (summed over "
-            f"workers): {parts}"
+            f"writing files and figures {t['write']:.1f} s; CPU time of the {run.jobs} jobs {t['cpu']:.1f} s "
+            f"({parts})"
         )
         checked = sum(r.ok is not None for r in run.rows)
         print(

@@ -183,6 +183,7 @@ class ReproduceRun:
     settings: ReproduceSettings
     workers: int
     timings: dict[str, float] = field(default_factory=dict)
+    parts: dict[str, dict] = field(default_factory=dict)
     jobs: int = 0
     study: Study | None = None
 
@@ -248,10 +249,11 @@ class _Job:
     label: str
 
 
-def _run_job(job: _Job) -> tuple[tuple, Any, float]:
-    t0 = time.perf_counter()
+def _run_job(job: _Job) -> tuple[tuple, Any, tuple[float, float]]:
+    """(key, result, (wall seconds, CPU seconds of this process)) of one job."""
+    t0, c0 = time.perf_counter(), time.process_time()
     result = job.func(**job.kwargs)
-    return job.key, result, time.perf_counter() - t0
+    return job.key, result, (time.perf_counter() - t0, time.process_time() - c0)
 
 
 def _jobs(s: ReproduceSettings) -> list[_Job]:
@@ -336,15 +338,15 @@ def _jobs(s: ReproduceSettings) -> list[_Job]:
 
 
 def _compute(jobs: list[_Job], workers: int, progress: Progress | None) -> tuple[dict, dict]:
-    """Run the jobs; results and seconds by key. The first failing job's exception is raised."""
+    """Run the jobs; results and (wall, CPU) seconds by key. The first failing job's exception is raised."""
     results: dict[tuple, Any] = {}
-    seconds: dict[tuple, float] = {}
+    seconds: dict[tuple, tuple[float, float]] = {}
     labels = {j.key: j.label for j in jobs}
 
-    def done(key: tuple, result: Any, dt: float) -> None:
+    def done(key: tuple, result: Any, dt: tuple[float, float]) -> None:
         results[key], seconds[key] = result, dt
         if progress:
-            progress(f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt:.1f} s)")
+            progress(f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt[0]:.1f} s)")
 
     if workers == 1:
         for j in jobs:
@@ -400,8 +402,9 @@ def reproduce(
     -------
     ReproduceRun
         ``rows`` of the table (``ok`` True/False where checked, None where only reported), the
-        files, and the timings [s] by part (``wall``, ``compute``, ``write``, and the summed job
-        times of each part).
+        files, the timings [s] (``wall`` in all, ``compute`` until the last job finished, ``write``
+        for the files and figures, ``cpu`` summed over the jobs) and ``parts`` (per part of the
+        paper: number of jobs, summed wall and CPU seconds).
 
     Raises
     ------
@@ -490,7 +493,12 @@ def reproduce(
         "line": "Figs 9-11 ■ location",
     }
     for kind, name in groups.items():  # in this order, whatever order the jobs finished in
-        n = sum(1 for k in seconds if k[0] == kind)
-        run.timings[f"{name} ({n} jobs)"] = sum(dt for k, dt in seconds.items() if k[0] == kind)
-    run.timings.update(wall=t_end - t_start, compute=t_computed - t_start, write=t_end - t_computed)
+        mine = [dt for k, dt in seconds.items() if k[0] == kind]
+        run.parts[name] = {"jobs": len(mine), "wall": sum(d[0] for d in mine), "cpu": sum(d[1] for d in mine)}
+    run.timings.update(
+        wall=t_end - t_start,
+        compute=t_computed - t_start,
+        write=t_end - t_computed,
+        cpu=sum(d[1] for d in seconds.values()),
+    )
     return run

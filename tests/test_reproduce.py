@@ -150,7 +150,7 @@ def test_a_disagreement_exits_with_status_1(tmp_path, capsys, monkeypatch) -> No
             settings=settings,
             workers=1,
             jobs=0,
-            timings={"wall": 0.0, "compute": 0.0, "write": 0.0},
+            timings={"wall": 0.0, "compute": 0.0, "write": 0.0, "cpu": 0.0},
         )
 
     monkeypatch.setattr(cr, "reproduce", fake)
@@ -158,6 +158,26 @@ def test_a_disagreement_exits_with_status_1(tmp_path, capsys, monkeypatch) -> No
     cap = capsys.readouterr()
     assert rc == 1
     assert "differs from the paper: a value" in cap.err and "1 of 2 checked values agree" in cap.out
+
+
+def _square(x: float) -> float:
+    return x * x
+
+
+def _fail() -> None:
+    raise RuntimeError("synthetic failure")
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_job_results_by_key_and_a_failing_job_stops_the_run(workers) -> None:
+    from elastica_nlp.reproduce import _compute, _Job
+
+    jobs = [_Job(("sq", i), _square, {"x": float(i)}, float(i), f"square {i}") for i in range(5)]
+    results, seconds = _compute(jobs, workers, None)
+    assert results == {("sq", i): float(i * i) for i in range(5)}
+    assert set(seconds) == set(results) and all(w >= 0 and c >= 0 for w, c in seconds.values())
+    with pytest.raises(RuntimeError, match="synthetic failure"):
+        _compute([*jobs, _Job(("bad",), _fail, {}, 10.0, "fails")], workers, None)
 
 
 # -- slow: a quick run, in two worker processes, through the command line ---------------------------
