@@ -421,6 +421,7 @@ def reproduce(
     if progress:
         progress(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
     results, seconds = _compute(jobs, workers, progress)
+    results = {k: results[k] for k in sorted(results)}  # not in the order the jobs finished
     t_computed = time.perf_counter()
 
     files: list[str] = []

@@ -18,7 +18,22 @@ __all__ = ["cycle_comparison_rows", "fig7_rows", "low_clamp_rows"]
 
 
 def cycle_comparison_rows(cycles: dict[tuple, Path]) -> list[Row]:
-    """Figs 5-6 compared with each other, as the paper does after Fig. 6."""
+    """Figs 5-6 compared with each other, as the paper does after Fig. 6.
+
+    Parameters
+    ----------
+    cycles : dict
+        The four load-unload cycles of Figs 5-6 (:func:`~elastica_nlp.paths.load_unload`), by
+        ``(direction, mu_l)`` with direction "push" or "pull" and mu_l 0.0 or 0.5.
+
+    Returns
+    -------
+    list of Row
+        Larger |F_A| [EI/r_o^2] at the slip of B with wall friction (both directions),
+        Delta_l_max^(C) against Delta_l_max^(T) [r_o] ("slightly different": they differ by more
+        than the 1e-6 r_o far above the solver's round-off), hysteresis of the Fig. 6 cycles
+        [EI/r_o], and the length of the rolling stretch a-b of Fig. 5 [r_o] (reported).
+    """
     rows = []
     for direction, fig in (("push", "Fig. 5"), ("pull", "Fig. 6")):
         f0, f5 = (abs(cycles[(direction, mu)].meta["F_max"]) for mu in (0.0, 0.5))
@@ -92,7 +107,23 @@ def _boundary_name(t: float, times: list[tuple[float, str]]) -> str:
 
 
 def fig7_rows(path: Path, summary: dict) -> list[Row]:
-    """Section 4.3's account of Fig. 7: the ST/RB phases up to R2 and the transitions of the first period."""
+    """Section 4.3's account of Fig. 7: the ST/RB phases up to R2 and the transitions of the first period.
+
+    Parameters
+    ----------
+    path : Path
+        The Fig. 7 sinusoid (:func:`~elastica_nlp.paths.sinusoid`, amplitude 0.3 r_o, two periods).
+    summary : dict
+        Its summary from :func:`~elastica_nlp.paper.write_sinusoid_figure` (``phases`` and
+        ``event_times`` in input periods).
+
+    Returns
+    -------
+    list of Row
+        The output end's stuck (ST) / rigid-body (RB) phases between O1 and R2 with the events at
+        their boundaries; the paper's named transitions a, d, e, a, i, k, i found in this order
+        among ours in the first period; Delta_l_A [r_o] at i, "not zero".
+    """
     mu = path.friction.mu_wall
     index: dict[int, int] = {}
     for i, r in enumerate(path.results):
@@ -140,7 +171,21 @@ def fig7_rows(path: Path, summary: dict) -> list[Row]:
 
 def low_clamp_rows(low: Path, low_summary: dict, paper_summary: dict) -> list[Row]:
     """Section 4.3: "if mu_B is reduced to 0.5, the same as mu_l, then there will not be any line
-    contact on the walls ... the amplitude of the output end variation decreases slightly"."""
+    contact on the walls ... the amplitude of the output end variation decreases slightly".
+
+    Parameters
+    ----------
+    low : Path
+        The Fig. 7 sinusoid with mu_B = 0.5.
+    low_summary, paper_summary : dict
+        The summaries (``output_top``, ``output_valley`` [r_o]) of that run and of Fig. 7's.
+
+    Returns
+    -------
+    list of Row
+        No line contact anywhere on the path (checked); the output amplitudes against Fig. 7's
+        (reported only: ours grow, the lag decreases; the sentence read literally disagrees).
+    """
     lines = [r for r in low.results if r.pattern.contact.value == "line"]
     ours = "none" if not lines else f"line contact at {len(lines)} equilibria"
     rows = [Row.text("Fig. 7 settings with mu_B = 0.5: line contact on the walls", "none", ours)]
