@@ -48,6 +48,7 @@ from ._version import __version__
 from .channels import Channel, CircularChannel, load_channel
 from .checkpoint import checkpoint_info
 from .cli_calibrate import add_parser as _add_calibrate_parser
+from .cli_reproduce import add_parser as add_reproduce_parser
 from .cli_units import (
     add_si_columns,
     add_si_input,
@@ -280,6 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_paper)
     cli_sweep.add_parser(sub)
     _add_calibrate_parser(sub)
+    add_reproduce_parser(sub)
     return parser
 
 
