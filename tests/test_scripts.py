@@ -124,3 +124,15 @@ def test_explore_parameter_space(tmp_path, capsys) -> None:
     for r in d["rows"][1:]:
         assert r["result"] == "slips_at_once" and "cot(psi/2)" in r["reason"]
     assert "3 runs: 3 verified" in out
+
+
+def test_sweep_benchmark(tmp_path, capsys) -> None:
+    """The sweep benchmark runs serially, on a pool and (with Dask) on a cluster; rows agree (exit 0)."""
+    rc = script_main("sweep_benchmark")(["--points", "3", "--workers", "2", "--json", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    d = json.loads(out)
+    assert d == json.loads((tmp_path / "sweep_benchmark.json").read_text())
+    assert d["cases"] == 3 and sum(d["outcomes"].values()) == 3
+    assert all(r["rows_equal_serial"] and r["seconds"] > 0 for r in d["runs"].values())
+    assert set(d["runs"]) >= {"serial", "process_pool"}
