@@ -5,6 +5,7 @@
     elastica-nlp sweep KIND [--psi-deg V ...] [--eta V ...] [--aspect V ...] [--channel FILE.toml ...]
                             [--mu-wall V ...] [--mu-clamp V ...] [--direction push pull]
                             [--amplitude V ... | --amplitude-mm MM ...] [--zip | --cases FILE.json]
+                            [--sensitivities [NAME ...]]
                             [--out DIR [--resume]] [--workers N] [--dask tcp://HOST:PORT | --dask local]
 
 KIND is ``max-insertion``, ``cycle`` or ``sinusoid``. The value lists span a grid (their
@@ -14,6 +15,9 @@ finished case is appended to ``DIR/sweep_<kind>.jsonl`` at once
 (:mod:`elastica_nlp.sweep_file`), and ``DIR/sweep_<kind>.csv`` and ``.json`` hold the rows in
 case order at the end; ``--resume`` continues a stopped sweep and computes only the missing
 cases. The rows are the same whichever executor ran them (:func:`elastica_nlp.sweep.sweep`).
+``--sensitivities`` adds the derivatives of every case's results with respect to the named
+parameters (none named: ``mu_wall mu_clamp eta psi``) as columns ``d_<result>_d_<NAME>``
+(:attr:`elastica_nlp.sweep.SweepRun.sensitivities`).
 
 Exit status: 0 every case computed, 1 some case has no answer (its row says why; the files are
 complete) or a computation failed outright, 2 bad input.
@@ -32,6 +36,7 @@ from .cli_units import add_si_input, add_si_options, apply_si_geometry, physical
 from .inputs import Discretisation
 from .io import clean, write_csv, write_json
 from .progress import progress_bar
+from .sensitivity import DEFAULT_PARAMETERS, PARAMETER_UNITS
 from .sweep import (
     CASE_KEYS,
     SweepRun,
@@ -93,6 +98,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     r.add_argument("--cycles", type=float, default=2.0, help="sinusoid periods, > 0 (default 2)")
     r.add_argument(
         "--steps-per-quarter", type=int, default=12, help="sinusoid samples per quarter (default 12)"
+    )
+    r.add_argument(
+        "--sensitivities",
+        nargs="*",
+        default=None,
+        metavar="NAME",
+        help="also the derivatives of the results (dl_max and F_max; output_top and output_valley of a "
+        f"sinusoid) with respect to these parameters, among {', '.join(PARAMETER_UNITS)} (psi per rad, "
+        f"psi_deg per deg; no NAME: {' '.join(DEFAULT_PARAMETERS)}), as columns d_<result>_d_<NAME>",
     )
     e = p.add_argument_group("execution and output")
     e.add_argument(
@@ -191,7 +205,8 @@ def _client(args: argparse.Namespace, workers: int | None):
 
 
 def _table(rows: list[dict], kind: str) -> list[str]:
-    si = [k for k in rows[0] if k.endswith(("_mm", "_N", "_mJ"))] if rows else []
+    # the derivatives d_<result>_d_<p> (and their SI forms) have a table of their own
+    si = [k for k in rows[0] if k.endswith(("_mm", "_N", "_mJ")) and not k.startswith("d_")] if rows else []
     own = ["direction"] if kind != "sinusoid" else ["amplitude"]
     res = {
         "max-insertion": ["outcome", "dl_max", "F_max", "contact"],
@@ -199,8 +214,17 @@ def _table(rows: list[dict], kind: str) -> list[str]:
         "sinusoid": ["output_top", "output_valley", "lost_motion"],
     }[kind]
     cols = ["channel", "psi_deg", "eta", "aspect", "mu_wall", "mu_clamp", *own, "status", *res, *si]
-    cols = [c for c in cols if any(r.get(c) is not None for r in rows)]
+    return _format(rows, [c for c in cols if any(r.get(c) is not None for r in rows)])
 
+
+def _derivative_table(rows: list[dict], kind: str, run: SweepRun) -> list[str]:
+    """The case index and the dimensionless derivatives of every row."""
+    # sensitivity_error has a note of its own
+    plain = {*columns(kind), "sensitivity_error"}
+    return _format(rows, ["index", *(c for c in columns(kind, run.sensitivities) if c not in plain)])
+
+
+def _format(rows: list[dict], cols: list[str]) -> list[str]:
     def cell(v: object) -> str:
         if v is None:
             return "-"
@@ -224,7 +248,6 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
     resolve_si_inputs(args, setup, "amplitude_mm", defaults=False)
     if args.amplitude_mm is not None:  # converted into args.amplitude: the cases take it from there
         raw = _raw_cases(args)
-    normalise_cases(raw, kind)  # every case checked before a cluster is started
     disc_kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
     run = SweepRun(
         kind=kind,
@@ -233,7 +256,11 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
         cycles=args.cycles,
         steps_per_quarter=args.steps_per_quarter,
         discretisation=Discretisation(**disc_kw) if disc_kw else None,
+        # no NAME: the default parameters
+        sensitivities=False if args.sensitivities is None else (tuple(args.sensitivities) or True),
     )
+    # every case checked before a cluster is started
+    normalise_cases(raw, kind, sensitivities=run.sensitivities)
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR: a sweep is saved in its output folder")
     stem = None if args.out is None else args.out / f"sweep_{kind.replace('-', '_')}"
@@ -268,7 +295,8 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
             cluster.close()
     seconds = time.perf_counter() - t0
     errors = [r for r in rows if r["status"] != "ok"]
-    cols = columns(kind) + [k for k in (rows[0] if rows else {}) if k not in columns(kind)]
+    own = columns(kind, run.sensitivities)
+    cols = own + [k for k in (rows[0] if rows else {}) if k not in own]
     summary = {
         "kind": kind,
         "run": run.to_dict(),
@@ -278,7 +306,8 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
             {"physical": {**setup.to_dict(), "source": "bench" if args.bench else "options"}} if setup else {}
         ),
         "units": "dimensionless: lengths / r_o, forces / (EI/r_o^2), energies / (EI/r_o); SI columns with "
-        "the unit as suffix (_mm, _N, _mJ)",
+        "the unit as suffix (_mm, _N, _mJ); a derivative d_<result>_d_<p> is per unit of p (psi per rad, "
+        "psi_deg per deg, the others dimensionless)",
         "columns": cols,
         "rows": rows,
     }
@@ -294,6 +323,12 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
             f"sweep {kind}: {len(rows)} cases on {where} ({seconds:.1f} s), {len(errors)} without an answer"
         )
         print("\n".join(_table(rows, kind)))
+        if run.sensitivities:
+            print("derivatives [r_o or EI/r_o^2 per unit of the parameter; psi per rad]:")
+            print("\n".join(_derivative_table(rows, kind, run)))
+            for r in rows:
+                if r["sensitivity_error"] is not None:
+                    print(f"  case {r['index']}: no derivatives: {' '.join(r['sensitivity_error'].split())}")
         for f in summary.get("files", []):
             print(f"  wrote {f}")
     if errors:

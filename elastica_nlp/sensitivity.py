@@ -56,6 +56,7 @@ __all__ = [
     "SensitivityError",
     "SinusoidSensitivity",
     "available_parameters",
+    "load_unload_sensitivities",
     "max_insertion_sensitivities",
     "path_sensitivities",
     "sensitivity_column_names",
@@ -85,6 +86,9 @@ _P_ENTRY = {
     "eta": ("eta", 1.0),
     "aspect": ("aspect", 1.0),
 }
+
+#: The scalar results whose derivatives are columns (:func:`sensitivity_column_names`).
+_SCALARS = ("dl_max", "F_max", "output_top", "output_valley")
 
 #: Quantities whose derivatives :class:`PathSensitivity` reports for every equilibrium.
 QUANTITIES = ("F_A", "dl_A", "dl_B", "dl")
@@ -625,8 +629,8 @@ class MaxInsertionSensitivity:
 
     def columns(self) -> dict[str, float]:
         """``d_dl_max_d_<theta>`` and ``d_F_max_d_<theta>`` for every parameter (one row of a sweep)."""
-        out = {f"d_dl_max_d_{n}": self.d_dl_max[n] for n in self.parameters}
-        out.update({f"d_F_max_d_{n}": self.d_F_max[n] for n in self.parameters})
+        out = {_column("dl_max", n): self.d_dl_max[n] for n in self.parameters}
+        out.update({_column("F_max", n): self.d_F_max[n] for n in self.parameters})
         return out
 
     def to_dict(self) -> dict:
@@ -672,9 +676,16 @@ def max_insertion_sensitivities(
     names = _check_parameters(m.path.channel, parameters)
     if m.outcome != "slips" or m.dl_max is None:
         raise ValueError(f"there is no Delta_l_max to differentiate: outcome {m.outcome!r} ({m.reason})")
-    states = _propagate(m.path, names, set())
+    return _at_slip(m.path, names, m.direction, m.dl_max, m.F_max, m.contact_at_protrusion)
+
+
+def _at_slip(
+    path: Path, names: tuple[str, ...], direction: str, dl_max: float, F_max: float, contact: str
+) -> MaxInsertionSensitivity:
+    """The derivatives at the located slip of B that ends ``path`` (a loading in force control)."""
+    states = _propagate(path, names, set())
     last = states[-1]
-    kind = next((e.kind for e in m.path.events if e.result is last.result), None)
+    kind = next((e.kind for e in path.events if e.result is last.result), None)
     if kind != "max_force":
         raise SensitivityError("the maximal insertion's path does not end at the located slip of clamp B")
     dy = last.dy
@@ -683,19 +694,85 @@ def max_insertion_sensitivities(
     sign = 1.0 if last.result.values["dl"] >= 0 else -1.0  # Delta_l_max = |Delta_l|
     return MaxInsertionSensitivity(
         parameters=names,
-        direction=m.direction,
-        dl_max=m.dl_max,
-        F_max=m.F_max,
+        direction=direction,
+        dl_max=dl_max,
+        F_max=F_max,
         d_dl_max={n: float(sign * d_dl[j]) for j, n in enumerate(names)},
         d_F_max={n: float(dy[_IY["F_A"], j]) for j, n in enumerate(names)},
-        contact_at_protrusion=m.contact_at_protrusion,
+        contact_at_protrusion=contact,
     )
 
 
-def sensitivity_column_names(parameters: Sequence[str] = DEFAULT_PARAMETERS) -> list[str]:
-    """The column names :func:`sensitivity_columns` returns, in order (for a CSV header)."""
-    names = list(parameters)
-    return [f"d_dl_max_d_{n}" for n in names] + [f"d_F_max_d_{n}" for n in names]
+def load_unload_sensitivities(
+    path: Path, parameters: Sequence[str] = DEFAULT_PARAMETERS
+) -> MaxInsertionSensitivity:
+    """d(Delta_l_max)/d(theta) and d(F_max)/d(theta) of a load-unload cycle, from its loading part.
+
+    The loading of a cycle is a maximal insertion on another force grid: it ends at the same located
+    slip of clamp B, with every transition on the way located too, so its Delta_l_max and F_max are
+    :func:`~elastica_nlp.paths.max_insertion`'s (to the solver's tolerances) and so are their
+    derivatives, which are :func:`max_insertion_sensitivities`' on the path up to that slip. The
+    unloading comes after the slip and does not enter.
+
+    Parameters
+    ----------
+    path : Path
+        From :func:`~elastica_nlp.paths.load_unload`, with ``meta["outcome"] == 'slips'``.
+    parameters : sequence of str
+        As :func:`max_insertion_sensitivities`.
+
+    Raises
+    ------
+    ValueError
+        The cycle has no Delta_l_max (B slips at once or holds at every force).
+    SensitivityError
+        The loading cannot be differentiated (a fold followed in displacement control, a singular
+        system).
+    """
+    if not isinstance(path, Path):
+        raise TypeError(f"path must be a Path (from load_unload), got {type(path).__name__}")
+    if path.kind != "load_unload":
+        raise ValueError(f"path must be a load-unload cycle (from load_unload), got a {path.kind!r} path")
+    names = _check_parameters(path.channel, parameters)
+    meta = path.meta
+    if meta["outcome"] != "slips":
+        raise ValueError(
+            f"there is no Delta_l_max to differentiate: outcome {meta['outcome']!r} ({meta['reason']})"
+        )
+    slip = next(e.result for e in path.events if e.kind == "max_force")
+    k = next(i for i, r in enumerate(path.results) if r is slip)
+    loading = path.results[: k + 1]
+    kept = {id(r) for r in loading}
+    part = Path(
+        path.channel,
+        path.friction,
+        path.control,
+        loading,
+        [e for e in path.events if id(e.result) in kept],
+        kind="load_unload_loading",
+    )
+    return _at_slip(
+        part, names, meta["direction"], abs(meta["dl_max"]), meta["F_max"], slip.pattern.contact.value
+    )
+
+
+def _column(quantity: str, parameter: str) -> str:
+    return f"d_{quantity}_d_{parameter}"
+
+
+def sensitivity_column_names(
+    parameters: Sequence[str] = DEFAULT_PARAMETERS, quantities: Sequence[str] = ("dl_max", "F_max")
+) -> list[str]:
+    """Column names ``d_<quantity>_d_<parameter>``, quantity by quantity, the parameters varying fastest.
+
+    The default quantities are the columns of :func:`sensitivity_columns` and
+    :meth:`MaxInsertionSensitivity.columns`; ``("output_top", "output_valley")`` gives those of
+    :meth:`SinusoidSensitivity.columns`.
+    """
+    bad = [q for q in quantities if q not in _SCALARS]
+    if bad:
+        raise ValueError(f"quantities must be among {', '.join(_SCALARS)}, got {quantities!r}")
+    return [_column(q, n) for q in quantities for n in parameters]
 
 
 def sensitivity_columns(
@@ -755,8 +832,9 @@ class SinusoidSensitivity:
     history: PathSensitivity
 
     def columns(self) -> dict[str, float]:
-        out = {f"d_output_top_d_{n}": self.d_output_top[n] for n in self.parameters}
-        out.update({f"d_output_valley_d_{n}": self.d_output_valley[n] for n in self.parameters})
+        """``d_output_top_d_<theta>`` and ``d_output_valley_d_<theta>`` for every parameter (a sweep row)."""
+        out = {_column("output_top", n): self.d_output_top[n] for n in self.parameters}
+        out.update({_column("output_valley", n): self.d_output_valley[n] for n in self.parameters})
         return out
 
 

@@ -6,7 +6,10 @@ every case of a list: a case sets any of the span angle ``psi_deg``, the radius 
 aspect of an elliptic channel ``aspect``, a channel file or description ``channel``, the wall and
 clamp friction ``mu_wall`` and ``mu_clamp``, the ``direction`` (push or pull) or the sinusoid's
 ``amplitude``; the others take their defaults (:data:`DEFAULTS`). :func:`grid_cases` builds the
-Cartesian product of value lists, :func:`zip_cases` pairs them element-wise.
+Cartesian product of value lists, :func:`zip_cases` pairs them element-wise. With
+``SweepRun(sensitivities=...)`` every row also holds the derivatives of its results with respect
+to the parameters (:mod:`elastica_nlp.sensitivity`), computed in the case's worker from its own
+converged path.
 
 Each case is computed from scratch in a single call of its driver, so its row does not depend on
 where or after what it ran: a serial run, a process pool and a Dask cluster give the same rows,
@@ -40,9 +43,19 @@ from .inputs import Discretisation, Friction, SolverOptions
 from .io import clean
 from .paths import load_unload, max_insertion, sinusoid, sinusoid_samples
 from .progress import Progress, as_progress
+from .sensitivity import (
+    DEFAULT_PARAMETERS,
+    PARAMETER_UNITS,
+    SensitivityError,
+    available_parameters,
+    load_unload_sensitivities,
+    max_insertion_sensitivities,
+    sensitivity_column_names,
+    sinusoid_sensitivities,
+)
 from .stepper import StepperError
 from .sweep_file import SweepFile, sweep_info
-from .units import PhysicalSetup
+from .units import SI_QUANTITIES, PhysicalSetup
 
 __all__ = [
     "CASE_KEYS",
@@ -83,14 +96,66 @@ _RESULT_COLUMNS = {
     "cycle": ["status", "outcome", "dl_max", "F_max", "contact", "energy_dissipated"],
     "sinusoid": ["status", "output_top", "output_valley", "lost_motion", "F_A_max", "F_A_min"],
 }
+#: the results whose derivatives a kind's rows carry with :attr:`SweepRun.sensitivities`
+_DIFFERENTIATED = {
+    "max-insertion": ("dl_max", "F_max"),
+    "cycle": ("dl_max", "F_max"),
+    "sinusoid": ("output_top", "output_valley"),
+}
 
 
-def columns(kind: str) -> list[str]:
+def columns(kind: str, sensitivities: bool | Sequence[str] = False) -> list[str]:
     """The columns of a row of a ``kind`` sweep (dimensionless; :func:`sweep` with ``units`` adds
-    the SI ones after them)."""
+    the SI ones after them).
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    sensitivities : bool or sequence of str
+        As :attr:`SweepRun.sensitivities`: with parameters, the derivative columns
+        ``d_<result>_d_<parameter>`` and ``sensitivity_error`` come after the results.
+    """
     kind = _check_kind(kind)
     own = ["direction"] if kind != "sinusoid" else ["amplitude"]
-    return [*_CASE_COLUMNS, *own, "threshold_mu_clamp", *_RESULT_COLUMNS[kind], "error_kind", "message"]
+    derived = _derivative_columns(kind, _sensitivity_names(sensitivities))
+    return [
+        *_CASE_COLUMNS,
+        *own,
+        "threshold_mu_clamp",
+        *_RESULT_COLUMNS[kind],
+        *derived,
+        "error_kind",
+        "message",
+    ]
+
+
+def _derivative_columns(kind: str, names: tuple[str, ...]) -> list[str]:
+    """``d_<result>_d_<parameter>`` for the kind's differentiated results, and ``sensitivity_error``
+    (nothing without parameters)."""
+    if not names:
+        return []
+    return [*sensitivity_column_names(names, _DIFFERENTIATED[kind]), "sensitivity_error"]
+
+
+def _sensitivity_names(value: object) -> tuple[str, ...]:
+    """The parameters of a sweep's sensitivities: () off, True the defaults, or the names given."""
+    if isinstance(value, bool):
+        return DEFAULT_PARAMETERS if value else ()
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise TypeError(
+            "sensitivities must be True, False or a sequence of parameter names such as "
+            f"('mu_wall', 'eta'), got {describe(value)}"
+        )
+    names = tuple(value)
+    bad = [n for n in names if n not in PARAMETER_UNITS]
+    if bad:
+        raise ValueError(
+            f"sensitivities must be parameter names among {', '.join(PARAMETER_UNITS)}, got {bad[0]!r}"
+        )
+    if len(set(names)) != len(names):
+        raise ValueError(f"sensitivities must not repeat a name, got {names!r}")
+    return names
 
 
 def _check_kind(kind: object) -> str:
@@ -120,6 +185,15 @@ class SweepRun:
         The grid (None: the default one).
     options : SolverOptions, optional
         Solver options (None: the defaults).
+    sensitivities : bool or sequence of str
+        Also the derivatives of every case's results with respect to these parameters
+        (:mod:`elastica_nlp.sensitivity`, from the converged equilibria, with the located slip
+        of B and every transition on the way): False (default) none; True
+        :data:`~elastica_nlp.sensitivity.DEFAULT_PARAMETERS` (``mu_wall``, ``mu_clamp``,
+        ``eta``, ``psi``); or names among ``mu_wall``, ``mu_clamp``, ``psi`` [rad],
+        ``psi_deg`` [deg], ``eta`` and ``aspect`` (elliptic channels). Every case's channel
+        must have them (:func:`~elastica_nlp.sensitivity.available_parameters`; checked by
+        :func:`sweep` before any computation). Stored as the tuple of names, () when off.
     """
 
     kind: str = "max-insertion"
@@ -129,6 +203,7 @@ class SweepRun:
     steps_per_quarter: int = 12
     discretisation: Discretisation | None = None
     options: SolverOptions | None = None
+    sensitivities: bool | tuple[str, ...] = False
 
     def __post_init__(self) -> None:
         from .paths import _check_force_steps
@@ -144,6 +219,7 @@ class SweepRun:
         )
         check_optional("discretisation", self.discretisation, Discretisation)
         check_optional("options", self.options, SolverOptions)
+        object.__setattr__(self, "sensitivities", _sensitivity_names(self.sensitivities))
 
     def driver_kwargs(self) -> dict:
         """The driver's keyword arguments that every case shares."""
@@ -155,8 +231,12 @@ class SweepRun:
         return {**own, "discretisation": self.discretisation, "options": self.options}
 
     def to_dict(self) -> dict:
-        """JSON-ready identity of the run (in the sweep file's header)."""
-        return {"kind": self.kind, **{k: identity(v) for k, v in self.driver_kwargs().items()}}
+        """JSON-ready identity of the run (in the sweep file's header); ``sensitivities`` only when
+        on, so that the files of sweeps without them stay resumable."""
+        out = {"kind": self.kind, **{k: identity(v) for k, v in self.driver_kwargs().items()}}
+        if self.sensitivities:
+            out["sensitivities"] = list(self.sensitivities)
+        return out
 
 
 # -- cases ---------------------------------------------------------------------------------------------
@@ -241,12 +321,15 @@ def _channel_of(case: Mapping, where: str) -> tuple[Channel, str | None]:
     raise TypeError(f"{where}: channel must be a TOML file path, a dict or a Channel, got {describe(ch)}")
 
 
-def normalise_cases(cases: Sequence[Mapping], kind: str) -> list[dict]:
+def normalise_cases(
+    cases: Sequence[Mapping], kind: str, *, sensitivities: bool | Sequence[str] = False
+) -> list[dict]:
     """Validated canonical cases: the channel as its description, friction and the kind's own key.
 
     Every case is checked here, before any computation (a bad value raises ``ValueError`` naming
     the case and the value); the canonical form is what the workers rebuild the case from and
-    what identifies it in a sweep file.
+    what identifies it in a sweep file. With ``sensitivities`` (as :attr:`SweepRun.sensitivities`)
+    every case's channel must have those parameters.
 
     Returns
     -------
@@ -255,6 +338,7 @@ def normalise_cases(cases: Sequence[Mapping], kind: str) -> list[dict]:
         "direction" | "amplitude"}`` per case, plain JSON-ready values.
     """
     kind = _check_kind(kind)
+    names = _sensitivity_names(sensitivities)
     if isinstance(cases, (str, bytes, Mapping)) or not isinstance(cases, Sequence):
         raise TypeError(f"cases must be a list of dicts (e.g. from grid_cases), got {describe(cases)}")
     out = []
@@ -272,6 +356,13 @@ def normalise_cases(cases: Sequence[Mapping], kind: str) -> list[dict]:
                     f"{where}: {key} does not apply to a {kind} sweep (only to {' and '.join(kinds)})"
                 )
         channel, file = _channel_of(c, where)
+        ok = available_parameters(channel)
+        missing = [n for n in names if n not in ok]
+        if missing:
+            raise ValueError(
+                f"sensitivities must be parameters of every case's channel: {where} ({channel.label}) has "
+                f"no {missing[0]!r}; it takes {', '.join(ok)}"
+            )
         try:
             record = channel.to_dict()
         except ValueError as exc:  # a channel of Python callables has no description to send or save
@@ -336,6 +427,7 @@ def run_case(task: dict) -> dict:
     )
     row["threshold_mu_clamp"] = channel.clamp_threshold
     row.update(dict.fromkeys(_RESULT_COLUMNS[run.kind]))
+    row.update(dict.fromkeys(_derivative_columns(run.kind, run.sensitivities)))
     row.update(error_kind=None, message=None)
     with _CASE_LOCK:
         try:
@@ -355,6 +447,9 @@ def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) ->
             "dl_max": m.dl_max,
             "F_max": m.F_max,
             "contact": m.contact_at_protrusion,
+            **_derivatives(
+                run, m.outcome == "slips", lambda: max_insertion_sensitivities(m, run.sensitivities)
+            ),
         }
     if run.kind == "cycle":
         p = load_unload(channel, friction, direction=case["direction"], **kw)
@@ -367,6 +462,7 @@ def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) ->
             "F_max": p.meta["F_max"],
             "contact": at_max.pattern.contact.value if (slips and at_max is not None) else "none",
             "energy_dissipated": p.input_work,
+            **_derivatives(run, slips, lambda: load_unload_sensitivities(p, run.sensitivities)),
         }
     p = sinusoid(channel, friction, amplitude=case["amplitude"], **kw)
     s = p.summary()
@@ -379,7 +475,24 @@ def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) ->
         "lost_motion": lost[0]["travel"] if lost else None,
         "F_A_max": float(F.max()),
         "F_A_min": float(F.min()),
+        **_derivatives(run, True, lambda: sinusoid_sensitivities(p, run.sensitivities)),
     }
+
+
+def _derivatives(run: SweepRun, applies: bool, compute: Callable[[], Any]) -> dict:
+    """The derivative cells of a computed case, from ``compute()`` (a sensitivity result).
+
+    Nothing (the cells stay None) with sensitivities off or nothing to differentiate (no
+    Delta_l_max); ``sensitivity_error`` with the reason where the path cannot be differentiated
+    (:class:`~elastica_nlp.sensitivity.SensitivityError`: a fold followed in displacement
+    control, a singular system), the case's own results standing.
+    """
+    if not run.sensitivities or not applies:
+        return {}
+    try:
+        return compute().columns()
+    except SensitivityError as exc:
+        return {"sensitivity_error": str(exc)}
 
 
 def _settings(run: SweepRun) -> dict:
@@ -476,17 +589,25 @@ def sweep(
         :class:`~elastica_nlp.progress.Progress` also counts the cases on its bar.
     units : PhysicalSetup, optional
         Add the rows' values in SI (``dl_max_mm``, ``F_max_N``, ``energy_dissipated_mJ``,
-        ``output_top_mm``, ...; :meth:`~elastica_nlp.units.PhysicalSetup.si_fields`). Only its
-        r_o [m] and EI [N m^2] enter (each case keeps its own eta). The file holds the
-        dimensionless rows.
+        ``output_top_mm``, ...; :meth:`~elastica_nlp.units.PhysicalSetup.si_fields`), and of the
+        derivatives: the result's SI unit per unit of the parameter (``d_dl_max_d_<p>_mm``,
+        ``d_F_max_d_<p>_N``, ``d_output_top_d_<p>_mm``; the parameters stay dimensionless,
+        ``psi`` in rad, and ``eta`` varies at fixed r_o). Only its r_o [m] and EI [N m^2] enter
+        (each case keeps its own eta). The file holds the dimensionless rows.
 
     Returns
     -------
     list of dict
         One row per case, in the order of ``cases``, with the keys :func:`columns` (and the SI
         ones with ``units``): the case, ``threshold_mu_clamp`` (below it B slips at once),
-        ``status`` ("ok" or "error"), the results of the kind, ``error_kind`` and ``message``.
-        Plain Python numbers and strings; None where a value does not apply.
+        ``status`` ("ok" or "error"), the results of the kind, with ``run.sensitivities`` their
+        derivatives (``d_dl_max_d_<p>`` [r_o per unit of p] and ``d_F_max_d_<p>`` [EI/r_o^2 per
+        unit] of max-insertion and cycle, ``d_output_top_d_<p>`` and ``d_output_valley_d_<p>``
+        [r_o per unit] of sinusoid; units of p in
+        :data:`~elastica_nlp.sensitivity.PARAMETER_UNITS`, ``psi`` per rad) and
+        ``sensitivity_error``, then ``error_kind`` and ``message``. Plain Python numbers and
+        strings; None where a value does not apply (a failed case; no Delta_l_max; a path that
+        cannot be differentiated, ``sensitivity_error`` then says why).
 
     Raises
     ------
@@ -494,7 +615,7 @@ def sweep(
         A bad case or option, before any computation; a sweep file of another run on resume.
     """
     run = SweepRun(kind=run) if isinstance(run, str) else check_instance("run", run, SweepRun)
-    canon = normalise_cases(cases, run.kind)
+    canon = normalise_cases(cases, run.kind, sensitivities=run.sensitivities)
     given = [
         name
         for name, v in (("workers", workers), ("executor", executor), ("client", client))
@@ -559,16 +680,24 @@ def sweep(
             file.close()
     result = [r for r in rows if r is not None]
     if units is not None:
-        result = [{**r, **_si(r, units)} for r in result]
+        result = [{**r, **_si(r, units, run)} for r in result]
     return result
 
 
-def _si(row: dict, units: PhysicalSetup) -> dict:
+def _si(row: dict, units: PhysicalSetup, run: SweepRun) -> dict:
+    """The SI columns of a row: the results' (``dl_max_mm``, ...), then the derivatives' (the
+    result's unit per unit of the parameter: ``d_dl_max_d_<p>_mm``, ``d_F_max_d_<p>_N``,
+    ``d_output_top_d_<p>_mm``)."""
     own = {
         k: row[k] for k in ("amplitude", *_RESULT_COLUMNS["cycle"], *_RESULT_COLUMNS["sinusoid"]) if k in row
     }
     setup = units.with_eta(row["eta"]) if row.get("eta") is not None else units
-    return setup.si_fields(own)
+    out = setup.si_fields(own)
+    for q in _DIFFERENTIATED[run.kind]:
+        unit = SI_QUANTITIES[q]
+        for col in sensitivity_column_names(run.sensitivities, (q,)):
+            out[f"{col}_{unit}"] = setup.si_fields({q: row[col]})[f"{q}_{unit}"]
+    return out
 
 
 def sweep_max_insertion(
