@@ -111,7 +111,8 @@ def _out_dir(text: str) -> FsPath:
 
 
 # -- parser ----------------------------------------------------------------------------------
-def _add_numerics(p: argparse.ArgumentParser) -> None:
+def _add_numerics(p: argparse.ArgumentParser, line: str = "equilibrium") -> None:
+    """Add ``--nodes``, ``--substeps``, ``--quiet`` and ``--verbose`` (a line per ``line`` on stderr)."""
     g = p.add_argument_group("numerics and output")
     g.add_argument(
         "--nodes",
@@ -129,7 +130,7 @@ def _add_numerics(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--verbose",
         action="store_true",
-        help="a line per equilibrium on stderr instead of the progress bar (shown on a terminal only)",
+        help=f"a line per {line} on stderr instead of the progress bar (shown on a terminal only)",
     )
 
 

@@ -28,6 +28,7 @@ from .calibrate import FIT_PARAMETERS, CalibrationError, NonIdentifiableWarning,
 from .channels import Channel, CircularChannel, load_channel
 from .inputs import Friction
 from .measurements import Measurements, read_measurements
+from .progress import progress_bar
 from .units import PhysicalSetup
 
 __all__ = ["add_parser"]
@@ -110,7 +111,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         metavar="DIR",
         help="write calibration.json, calibration.csv and calibration.png here",
     )
-    _add_numerics(p)
+    _add_numerics(p, "model evaluation")
     p.set_defaults(func=_cmd_calibrate)
     return p
 
@@ -171,7 +172,7 @@ def _fmt(v, digits: int = 6) -> str:
     return "-" if v is None else f"{v:.{digits}g}"
 
 
-def _cmd_calibrate(args, progress) -> int:
+def _cmd_calibrate(args, mode: str) -> int:
     from .cli import _disc, _prepare_out, _print_json
 
     meas: Measurements = read_measurements(args.data)
@@ -198,18 +199,20 @@ def _cmd_calibrate(args, progress) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonIdentifiableWarning)
         try:
-            cal = calibrate(
-                meas,
-                channel,
-                setup=setup,
-                initial=Friction(mu_wall=args.mu_wall, mu_clamp=args.mu_clamp),
-                fit=args.fit,
-                sigma=sigma or None,
-                level=args.level,
-                max_nfev=args.max_nfev,
-                discretisation=disc,
-                progress=progress,
-            )
+            # a unit of the bar is a model evaluation: the whole history solved once
+            with progress_bar("calibrate", unit="history", mode=mode, count_calls=True) as progress:
+                cal = calibrate(
+                    meas,
+                    channel,
+                    setup=setup,
+                    initial=Friction(mu_wall=args.mu_wall, mu_clamp=args.mu_clamp),
+                    fit=args.fit,
+                    sigma=sigma or None,
+                    level=args.level,
+                    max_nfev=args.max_nfev,
+                    discretisation=disc,
+                    progress=progress,
+                )
         except CalibrationError as exc:
             print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
             return 1

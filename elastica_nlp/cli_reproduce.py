@@ -13,9 +13,9 @@ import sys
 from pathlib import Path as FsPath
 
 from ._validate import check_count
-from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation
 from .io import clean
 from .paper import format_table
+from .progress import progress_bar
 from .reproduce import ReproduceSettings, default_workers, reproduce
 
 __all__ = ["add_parser"]
@@ -26,7 +26,7 @@ _QUICK = ReproduceSettings.quick()
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``reproduce`` subcommand to ``subparsers`` (of :func:`elastica_nlp.cli.build_parser`)."""
-    from .cli import _out_dir
+    from .cli import _add_numerics, _out_dir
 
     p = subparsers.add_parser(
         "reproduce",
@@ -70,20 +70,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         f"amplitude to {_QUICK.threshold_tol:g}): the same checks, drawn coarser",
     )
     p.add_argument("--json", action="store_true", help="print the table as JSON")
-    g = p.add_argument_group("numerics and output")
-    g.add_argument(
-        "--nodes",
-        type=int,
-        default=None,
-        help=f"shooting intervals per rod segment, 2..{MAX_NODES} (default {Discretisation().nodes})",
-    )
-    g.add_argument(
-        "--substeps",
-        type=int,
-        default=None,
-        help=f"RK4 steps per shooting interval, 1..{MAX_SUBSTEPS} (default {Discretisation().substeps})",
-    )
-    g.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    _add_numerics(p, "finished job")
     p.set_defaults(func=_cmd_reproduce)
     return p
 
@@ -95,14 +82,16 @@ def _settings(args: argparse.Namespace) -> ReproduceSettings:
     return ReproduceSettings.quick(**kw) if args.quick else ReproduceSettings(**kw)
 
 
-def _cmd_reproduce(args: argparse.Namespace, progress) -> int:
+def _cmd_reproduce(args: argparse.Namespace, mode: str) -> int:
     from .cli import PROG, _prepare_out
 
     settings = _settings(args)  # every value checked before any computation
     if args.workers is not None:
         check_count("workers", args.workers, 1)
     _prepare_out(args.out)
-    run = reproduce(args.out, settings=settings, workers=args.workers, progress=progress)
+    # reproduce() sets the bar's total to its number of jobs and advances it per finished job
+    with progress_bar("reproduce", unit="job", mode=mode) as progress:
+        run = reproduce(args.out, settings=settings, workers=args.workers, progress=progress)
     if args.json:
         print(json.dumps(clean({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok}), indent=2))
     else:

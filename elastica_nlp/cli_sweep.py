@@ -115,7 +115,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     e.add_argument("--resume", action="store_true", help="continue the sweep saved in --out after a stop")
     e.add_argument("--json", action="store_true", help="print the rows as JSON instead of a table")
     add_si_options(p, many=True)
-    _add_numerics(p)
+    _add_numerics(p, "finished case")
     p.set_defaults(func=_cmd_sweep)
     return p
 

@@ -253,8 +253,9 @@ class _Lines:
 def as_progress(progress: Callable[[str], None] | Progress | None) -> Progress | _Lines | None:
     """``progress`` with the :class:`Progress` methods: itself if it is one, a plain callable
     (one line of text per call, as the drivers take) wrapped so that ``advance`` and
-    ``set_total`` do nothing and ``note`` calls it, None for None."""
+    ``set_total`` do nothing and ``note`` calls it (an already wrapped one as it is), None for
+    None."""
     check_callable("progress", progress)
-    if progress is None or isinstance(progress, Progress):
+    if progress is None or isinstance(progress, (Progress, _Lines)):
         return progress
     return _Lines(progress)

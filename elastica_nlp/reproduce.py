@@ -55,14 +55,13 @@ from .parameter_study import (
     text_case,
 )
 from .paths import Path, load_unload, max_insertion, sinusoid
+from .progress import Progress, as_progress
 from .report import write_report
 from .section4 import cycle_comparison_rows, fig7_rows, low_clamp_rows
 from .section6 import study_rows
 from .study_figures import write_study_figure
 
 __all__ = ["ReproduceSettings", "ReproduceRun", "reproduce", "default_workers", "FIGURE_FILES"]
-
-Progress = Callable[[str], None]
 
 #: The PNG of each of the paper's figures, as :func:`reproduce` names them (CSV and JSON beside).
 FIGURE_FILES = {
@@ -337,16 +336,25 @@ def _jobs(s: ReproduceSettings) -> list[_Job]:
     return sorted(jobs, key=lambda j: -j.cost)  # stable: equal costs keep their order
 
 
-def _compute(jobs: list[_Job], workers: int, progress: Progress | None) -> tuple[dict, dict]:
-    """Run the jobs; results and (wall, CPU) seconds by key. The first failing job's exception is raised."""
+def _compute(
+    jobs: list[_Job], workers: int, progress: Callable[[str], None] | Progress | None
+) -> tuple[dict, dict]:
+    """Run the jobs; results and (wall, CPU) seconds by key. The first failing job's exception is raised.
+
+    ``progress`` gets a line ``[k/n] label (seconds)`` per finished job; a
+    :class:`~elastica_nlp.progress.Progress` is also advanced by one.
+    """
     results: dict[tuple, Any] = {}
     seconds: dict[tuple, tuple[float, float]] = {}
     labels = {j.key: j.label for j in jobs}
+    report = as_progress(progress)
 
     def done(key: tuple, result: Any, dt: tuple[float, float]) -> None:
         results[key], seconds[key] = result, dt
-        if progress:
-            progress(f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt[0]:.1f} s)")
+        if report is not None:
+            line = f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt[0]:.1f} s)"
+            report(line)
+            report.advance(state=line)
 
     if workers == 1:
         for j in jobs:
@@ -379,7 +387,7 @@ def reproduce(
     *,
     settings: ReproduceSettings | None = None,
     workers: int | None = None,
-    progress: Progress | None = None,
+    progress: Callable[[str], None] | Progress | None = None,
 ) -> ReproduceRun:
     """Reproduce Figs 5, 6, 7, 9, 10 and 11 of Liu & Chen (2012) and tabulate every printed value.
 
@@ -395,8 +403,9 @@ def reproduce(
     workers : int, optional
         Processes (default: the cores available to this process; 1: serial, in this process).
         The files do not depend on it.
-    progress : callable, optional
-        Called with one line of text per finished job.
+    progress : callable or Progress, optional
+        Called with one line of text per finished job (and one before the first); a
+        :class:`~elastica_nlp.progress.Progress` also counts the jobs on its bar.
 
     Returns
     -------
@@ -418,9 +427,11 @@ def reproduce(
     out = FsPath(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = _jobs(settings)
-    if progress:
-        progress(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
-    results, seconds = _compute(jobs, workers, progress)
+    report = as_progress(progress)
+    if report is not None:
+        report.set_total(len(jobs))
+        report(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
+    results, seconds = _compute(jobs, workers, report)
     results = {k: results[k] for k in sorted(results)}  # not in the order the jobs finished
     t_computed = time.perf_counter()
 

@@ -213,14 +213,22 @@ def test_cli_si_data_need_scales(tmp_path, capsys):
     assert "differs from r_i/r_o" in capsys.readouterr().err
 
 
-def test_cli_writes_results_and_warns(tmp_path, capsys):
+@pytest.mark.parametrize("flags", [["--quiet"], ["--verbose"], []])
+def test_cli_writes_results_and_warns(tmp_path, capsys, flags):
+    """The warnings in every mode; a line per model evaluation with --verbose only (stderr is no terminal)."""
     u = sinusoid_input(0.12, 0.5, 2)
     Measurements(dl_A=u, dl_B=1e-4 * np.cos(np.arange(u.size))).to_csv(tmp_path / "short.csv")
     out = tmp_path / "res"
-    assert main(["calibrate", str(tmp_path / "short.csv"), "--out", str(out), "--json", "--quiet"]) == 0
+    assert main(["calibrate", str(tmp_path / "short.csv"), "--out", str(out), "--json", *flags]) == 0
     captured = capsys.readouterr()
     d = json.loads(captured.out)
     assert d["identifiable"] == {"mu_wall": False, "mu_clamp": False} and not d["clamp_B_slips"]
     assert captured.err.count("elastica-nlp: warning: ") == 2
+    log = [line for line in captured.err.splitlines() if line.startswith("calibration: history ")]
+    if flags == ["--verbose"]:
+        assert log[0] == "calibration: history 1: mu_wall = 0.5, mu_clamp = 1 (ok)"
+        assert len(log) == d["histories_solved"]
+    else:
+        assert log == [] and len(captured.err.splitlines()) == 2
     assert sorted(p.name for p in out.iterdir()) == ["calibration.csv", "calibration.json", "calibration.png"]
     assert math.isfinite(d["rss"])

@@ -9,8 +9,10 @@ default run's.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
+import io
 import json
 import re
 
@@ -139,21 +141,45 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys, monkeypatch) -> None:
     assert "is a file" in capsys.readouterr().err
 
 
-def test_a_disagreement_exits_with_status_1(tmp_path, capsys, monkeypatch) -> None:
+def _fake_reproduce(monkeypatch, rows: list[Row], seen: dict | None = None) -> None:
+    """Replace the computation by a run with these rows, reporting one job on ``progress``."""
     import elastica_nlp.cli_reproduce as cr
 
     def fake(out, *, settings, workers, progress):
-        rows = [Row.number("a value", 0.165, 0.170, 0.0005), Row.text("a sequence", "a-b", "a-b")]
+        if seen is not None:
+            seen["mode"] = progress.mode
+        progress.set_total(1)
+        progress("[1/1] a job (0.0 s)")
+        progress.advance()
         return ReproduceRun(
             rows=rows,
             files=[],
             settings=settings,
             workers=1,
-            jobs=0,
+            jobs=1,
             timings={"wall": 0.0, "compute": 0.0, "write": 0.0, "cpu": 0.0},
         )
 
     monkeypatch.setattr(cr, "reproduce", fake)
+
+
+@pytest.mark.parametrize(
+    "flags, mode", [(["--quiet"], "quiet"), (["-q"], "quiet"), (["--verbose"], "log"), ([], "notes")]
+)
+def test_progress_options(tmp_path, capsys, monkeypatch, flags, mode) -> None:
+    """--quiet and --verbose as in the other commands; only notes when stderr is not a terminal."""
+    seen: dict = {}
+    _fake_reproduce(monkeypatch, [Row.text("a sequence", "a-b", "a-b")], seen)
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), *flags]) == 0
+    err = capsys.readouterr().err
+    assert seen["mode"] == mode
+    assert err == ("[1/1] a job (0.0 s)\n" if mode == "log" else "")
+
+
+def test_a_disagreement_exits_with_status_1(tmp_path, capsys, monkeypatch) -> None:
+    _fake_reproduce(
+        monkeypatch, [Row.number("a value", 0.165, 0.170, 0.0005), Row.text("a sequence", "a-b", "a-b")]
+    )
     rc = main(["reproduce", "--out", str(tmp_path), "-q"])
     cap = capsys.readouterr()
     assert rc == 1
@@ -183,14 +209,30 @@ def test_job_results_by_key_and_a_failing_job_stops_the_run(workers) -> None:
 # -- slow: a quick run, in two worker processes, through the command line ---------------------------
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
+    """(exit status, output folder, stderr) of the quick run with --verbose."""
     out = tmp_path_factory.mktemp("reproduce_quick")
-    rc = main(["reproduce", "--quick", "--out", str(out), "--workers", "2", "-q", "--json"])
-    return rc, out
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = main(["reproduce", "--quick", "--out", str(out), "--workers", "2", "--verbose", "--json"])
+    return rc, out, err.getvalue()
+
+
+def _job_lines(lines: list[str], workers: int) -> None:
+    """A line before the jobs, then one per finished job, counted ``[k/n]``."""
+    n = int(re.fullmatch(rf"reproduce: (\d+) jobs on {workers} worker\(s\)", lines[0]).group(1))
+    assert len(lines) == n + 1
+    for k, line in enumerate(lines[1:], 1):
+        assert re.fullmatch(rf"\[{k}/{n}\] .+ \(\d+\.\d s\)", line), line
+
+
+@pytest.mark.slow
+def test_quick_run_verbose_logs_a_line_per_job(quick_run) -> None:
+    _job_lines(quick_run[2].splitlines(), workers=2)
 
 
 @pytest.mark.slow
 def test_quick_run_writes_every_figure_data_file_and_the_report(quick_run) -> None:
-    rc, out = quick_run
+    rc, out, _ = quick_run
     assert rc == 0
     for stem in FIGURE_STEMS:
         assert (out / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
@@ -224,7 +266,7 @@ def test_quick_run_writes_every_figure_data_file_and_the_report(quick_run) -> No
 
 @pytest.mark.slow
 def test_quick_run_verdicts(quick_run) -> None:
-    rc, out = quick_run
+    rc, out, _ = quick_run
     d = json.loads((out / "report.json").read_text())
     rows = {r["quantity"]: r for r in d["rows"]}
     for q in CHECKED:
@@ -252,7 +294,7 @@ def test_quick_run_verdicts(quick_run) -> None:
 def test_figs_9_11_markers(quick_run) -> None:
     """● at cot(psi/2) to the bisection bracket; ■ confirmed; point contact at protrusion from ●
     to ■ and line contact beyond, in the figure's data."""
-    _, out = quick_run
+    _, out, _ = quick_run
     for stem in ("fig9_span_angle", "fig10_gap_ratio", "fig11_wall_friction"):
         d = json.loads((out / f"{stem}.json").read_text())
         for c in d["curves"]:
@@ -267,9 +309,11 @@ def test_figs_9_11_markers(quick_run) -> None:
 
 @pytest.mark.slow
 def test_serial_and_parallel_runs_write_the_same_bytes(quick_run, tmp_path) -> None:
-    _, parallel = quick_run
-    run = reproduce(tmp_path, settings=ReproduceSettings.quick(), workers=1)
+    _, parallel, _ = quick_run
+    lines: list[str] = []
+    run = reproduce(tmp_path, settings=ReproduceSettings.quick(), workers=1, progress=lines.append)
     assert run.ok and run.workers == 1
+    _job_lines(lines, workers=1)  # a plain callable gets the same lines as --verbose
     names = sorted(p.name for p in parallel.iterdir())
     assert names == sorted(p.name for p in tmp_path.iterdir())
     differ = [n for n in names if (parallel / n).read_bytes() != (tmp_path / n).read_bytes()]
