@@ -16,7 +16,12 @@ abbreviations: ``--psi`` is an error, not ``--psi-deg``). All quantities are dim
 (Liu & Chen 2012, eq. 4-5): lengths / r_o, forces / (EI/r_o^2), work / (EI/r_o); with a physical
 set-up (``--bench``, or ``--r-outer``, ``--r-inner`` and ``--EI`` or the strip section; see
 :mod:`elastica_nlp.cli_units`) results also come in mm, N and mJ, and ``--amplitude-mm``,
-``--dF-N``, ``--F-limit-N`` take inputs in them. ``sweep`` is :mod:`elastica_nlp.cli_sweep`.
+``--dF-N``, ``--F-limit-N`` take inputs in them. ``sweep`` is :mod:`elastica_nlp.cli_sweep`,
+``calibrate`` :mod:`elastica_nlp.cli_calibrate`, ``reproduce`` :mod:`elastica_nlp.cli_reproduce`.
+
+This module parses and checks the options, shows the progress and prints the results; what
+``max-insertion``, ``cycle``, ``sinusoid`` and ``sweep`` compute and write is
+:mod:`elastica_nlp.commands`, which prints nothing.
 
 With ``--out DIR`` the three path commands keep a checkpoint ``DIR/<stem>.checkpoint.jsonl``
 (:mod:`elastica_nlp.checkpoint`) with every finished step; after a stop (kill, Ctrl-C, crash)
@@ -50,31 +55,20 @@ from .checkpoint import checkpoint_info
 from .cli_calibrate import add_parser as _add_calibrate_parser
 from .cli_reproduce import add_parser as add_reproduce_parser
 from .cli_units import (
-    add_si_columns,
     add_si_input,
     add_si_options,
     apply_si_geometry,
     physical_setup,
     resolve_si_inputs,
-    si_report,
     si_text,
 )
+from .commands import CommandResult, run_cycle, run_max_insertion, run_sinusoid
 from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
-from .io import clean, write_json
-from .paper import (
-    UNITS,
-    event_letter,
-    format_table,
-    output_phases,
-    path_summary,
-    run_paper,
-    sinusoid_times,
-    write_paths_csv,
-)
-from .paths import Path, load_unload, max_insertion, sinusoid, sinusoid_samples
-from .patterns import Contact, Control
+from .io import clean
+from .paper import event_letter, format_table, run_paper
+from .paths import Path, sinusoid_samples
 from .progress import Progress, progress_bar, resolve_mode
 from .stepper import StepperError
 from .units import PAPER_BENCH, PhysicalSetup
@@ -202,11 +196,14 @@ def _add_out(p: argparse.ArgumentParser, files: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``elastica-nlp`` (subcommands max-insertion, cycle, sinusoid, paper)."""
+    """The argument parser of ``elastica-nlp`` (subcommands max-insertion, cycle, sinusoid, paper,
+    sweep, calibrate, reproduce)."""
     parser = _Parser(
         prog=PROG,
-        description="Planar elastica (guidewire) in a circular channel with friction, after Liu & Chen "
-        "(2012). Dimensionless: lengths / r_o, forces / (EI/r_o^2).",
+        description="Planar elastica (guidewire) in a channel with friction, after Liu & Chen (2012): the "
+        "paper's circular channel (--psi-deg, --eta) or a channel from a TOML file (--channel: circular, "
+        "elliptic or along a centreline; sweep also takes --aspect for ellipses). Dimensionless: lengths / "
+        "r_o, forces / (EI/r_o^2).",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
@@ -393,6 +390,7 @@ def _checkpoint(args: argparse.Namespace, stem: str, progress: Progress) -> tupl
     return ck, args.resume
 
 
+# -- printing --------------------------------------------------------------------------------
 def _one_line(msg: object) -> str:
     return " ".join(str(msg).split())
 
@@ -414,20 +412,6 @@ def _header(kind: str, channel: Channel, friction: Friction) -> str:
     return f"{kind}: {shape}, mu_wall = {friction.mu_wall:g}, mu_clamp = {friction.mu_clamp:g}"
 
 
-def _write_rods(path: Path, out: FsPath | None, stem: str) -> list[str]:
-    """The rod in its channel at every located transition, one PNG each in ``out``/rods."""
-    if out is None:
-        return []
-    from .plotting import plot_rod
-
-    files = []
-    for k, e in enumerate(path.events):
-        f = out / "rods" / f"{stem}_{k:02d}_{e.kind}.png"
-        plot_rod(e.result, f, title=f"{path.channel.label}\n{e.kind} at input {e.input:+.6g}: {e.after}")
-        files.append(str(f))
-    return files
-
-
 def _event_lines(path: Path) -> list[str]:
     mu = path.friction.mu_wall
     lines = []
@@ -441,19 +425,86 @@ def _event_lines(path: Path) -> list[str]:
     return lines
 
 
-def _partial(exc: StepperError, channel, friction, control, csv: FsPath | None, t_amp: float | None = None):
-    """Save what a failed run computed, and say so in the error message."""
-    if csv is None or not exc.results:
-        return
-    p = Path(channel, friction, control, list(exc.results), list(exc.events), kind="partial")
-    if t_amp is None:
-        p.to_csv(csv)
+def _print_files(summary: dict) -> None:
+    for f in summary.get("files", []):
+        print(f"  wrote {f}")
+
+
+def _print_max_insertion(r: CommandResult, direction: str, channel: Channel, friction: Friction) -> None:
+    d = r.summary
+    sup = "C" if direction == "push" else "T"
+    print(_header(f"Delta_l_max^({sup}) ({direction})", channel, friction))
+    if d["outcome"] == "slips_at_once":
+        cot = channel.clamp_threshold
+        print(
+            f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
+            f"(mu_clamp = {friction.mu_clamp:g} < the clamp threshold {cot:.4f}"
+            f"{', cot(psi/2)' if isinstance(channel, CircularChannel) else ''})"
+        )
+    elif d["outcome"] == "holds":
+        print("  dl_max does not exist: no maximal insertion, clamp B holds at every force")
+        print(f"  reason: {d['reason']}")
     else:
-        write_paths_csv(csv, [p], [sinusoid_times(p, t_amp)])
-    exc.args = (f"{exc} (the {len(exc.results)} equilibria computed are in {csv})",)
+        print(f"  dl_max = {d['dl_max']:.6f} r_o")
+        print(f"  F_max  = {d['F_max']:+.6f} EI/r_o^2")
+        print(f"  contact at protrusion: {d['contact_at_protrusion']}")
+    if r.si:
+        print(si_text(r.si))
+    print("  transitions (letter as in the paper's Figs 5-6):")
+    print("\n".join(_event_lines(r.path)))
+    _print_files(d)
+
+
+def _print_cycle(
+    r: CommandResult, direction: str, channel: Channel, friction: Friction, seconds: float
+) -> None:
+    s, p = r.summary, r.path
+    F_max = s["F_max"]
+    sup = "C" if direction == "push" else "T"
+    print(_header(f"load-unload cycle ({direction}, dF = {s['dF']:g})", channel, friction))
+    if s["outcome"] == "slips":
+        print(f"  dl_max = Delta_l_max^({sup}) = {_fmt(s['dl_max'])} r_o   at F_max = {F_max:+.6f} EI/r_o^2")
+        print(f"  contact at protrusion: {s['contact_at_protrusion']}")
+    else:
+        turn = "" if s["outcome"] == "slips_at_once" else f"; loading turned at F_A = {F_max:+.6f} EI/r_o^2"
+        print(f"  dl_max does not exist ({s['reason']}){turn}")
+    print(f"  energy dissipated (work of F_A over the cycle) = {s['energy_dissipated']:.6g} EI/r_o")
+    if r.si:
+        print(si_text(r.si))
+    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s):")
+    print("\n".join(_event_lines(p)))
+    _print_files(s)
+
+
+def _print_sinusoid(
+    r: CommandResult, amplitude: float, cycles: float, channel: Channel, friction: Friction, seconds: float
+) -> None:
+    s, p = r.summary, r.path
+    print(_header(f"sinusoid (amplitude {amplitude:g} r_o, {cycles:g} cycles)", channel, friction))
+    print(f"  output amplitude: top {s['output_top']:.6f} r_o, valley {s['output_valley']:.6f} r_o")
+    for lm in s["lost_motion"]:
+        if lm["travel"] is None:
+            print(f"  reversal at dl_A = {lm['reversal_input']:+.4f}: the output does not move again")
+        else:
+            print(
+                f"  reversal at dl_A = {lm['reversal_input']:+.4f}: lost motion {lm['travel']:.6f} r_o "
+                f"(output moves again at dl_A = {lm['output_moves_at']:+.6f})"
+            )
+    print("  output end phases (ST: B stuck, RB: rigid body):")
+    for ph in s["phases"]:
+        print(f"    {ph['phase']}  t = {ph['start']:.4f} .. {ph['end']:.4f}")
+    if r.si:
+        print(si_text(r.si))
+    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s)")
+    _print_files(s)
 
 
 # -- commands --------------------------------------------------------------------------------
+def _setup_source(args) -> str:
+    """How the physical set-up was given, for the summaries' ``"physical"``."""
+    return "bench" if args.bench else "options"
+
+
 def _force_inputs(args, setup: PhysicalSetup | None) -> tuple[float, float | None]:
     """dF and F_limit [EI/r_o^2], from the dimensionless options or their SI forms (--dF-N, --F-limit-N)."""
     resolve_si_inputs(args, setup, "dF_N", "F_limit_N")
@@ -468,136 +519,53 @@ def _cmd_max_insertion(args, mode: str) -> int:
     _prepare_out(args.out)
     with progress_bar(f"max-insertion {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
         ck, resume = _checkpoint(args, f"max_insertion_{args.direction}", progress)
-        m = max_insertion(
+        r = run_max_insertion(
             channel,
             friction,
             direction=args.direction,
             dF=dF,
             F_limit=F_limit,
             discretisation=disc,
-            progress=progress,
+            setup=setup,
+            setup_source=_setup_source(args),
+            out=args.out,
             checkpoint=ck,
             resume=resume,
+            progress=progress,
         )
-    sup = "C" if args.direction == "push" else "T"
-    d = m.to_dict()
-    for ev, e in zip(d["events"], m.path.events, strict=True):
-        ev["letter"] = event_letter(e, friction.mu_wall)
-    d.update(quantity=f"Delta_l_max^({sup})", units=UNITS)
-    si = si_report(setup, "bench" if args.bench else "options", dl_max=m.dl_max, F_max=m.F_max, dF=dF)
-    d.update(si)
-    if args.out is not None:
-        stem = args.out / f"max_insertion_{args.direction}"
-        write_json(stem.with_suffix(".json"), d)
-        m.path.to_csv(stem.with_suffix(".csv"))
-        add_si_columns(stem.with_suffix(".csv"), setup)
-        d["files"] = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv")), str(ck)]
-        d["files"] += _write_rods(m.path, args.out, f"max_insertion_{args.direction}")
     if args.json:
-        _print_json(d)
-        return 0
-    print(_header(f"Delta_l_max^({sup}) ({args.direction})", channel, friction))
-    if m.outcome == "slips_at_once":
-        cot = channel.clamp_threshold
-        print(
-            f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
-            f"(mu_clamp = {friction.mu_clamp:g} < the clamp threshold {cot:.4f}"
-            f"{', cot(psi/2)' if isinstance(channel, CircularChannel) else ''})"
-        )
-    elif m.outcome == "holds":
-        print("  dl_max does not exist: no maximal insertion, clamp B holds at every force")
-        print(f"  reason: {m.reason}")
+        _print_json(r.summary)
     else:
-        print(f"  dl_max = {m.dl_max:.6f} r_o")
-        print(f"  F_max  = {m.F_max:+.6f} EI/r_o^2")
-        print(f"  contact at protrusion: {m.contact_at_protrusion}")
-    if si:
-        print(si_text(si))
-    print("  transitions (letter as in the paper's Figs 5-6):")
-    print("\n".join(_event_lines(m.path)))
-    for f in d.get("files", []):
-        print(f"  wrote {f}")
+        _print_max_insertion(r, args.direction, channel, friction)
     return 0
 
 
 def _cmd_cycle(args, mode: str) -> int:
     channel, friction, disc, setup = _inputs(args)
     dF, F_limit = _force_inputs(args, setup)
-    stem = None if args.out is None else args.out / f"cycle_{args.direction}"
     _prepare_out(args.out)
     t0 = time.perf_counter()
     with progress_bar(f"cycle {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
         ck, resume = _checkpoint(args, f"cycle_{args.direction}", progress)
-        try:
-            p = load_unload(
-                channel,
-                friction,
-                direction=args.direction,
-                dF=dF,
-                F_limit=F_limit,
-                discretisation=disc,
-                progress=progress,
-                checkpoint=ck,
-                resume=resume,
-            )
-        except StepperError as exc:
-            _partial(
-                exc, channel, friction, Control.FORCE, None if stem is None else stem.with_suffix(".csv")
-            )
-            raise
-    seconds = time.perf_counter() - t0
-    F_max = p.meta["F_max"]
-    # the same outcomes as max-insertion: B slips (dl_max), slips at once, or holds at every force
-    exists = p.meta["outcome"] == "slips"
-    dl_max = abs(p.meta["dl_max"]) if exists else None
-    at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
-    contact = at_max.pattern.contact.value if (exists and at_max is not None) else Contact.NONE.value
-    s = path_summary(p)
-    for k in ("output_top", "output_valley", "lost_motion"):  # the output end never moves in force control
-        s.pop(k, None)
-    s.update(
-        dl_max=dl_max,
-        F_max=F_max,
-        contact_at_protrusion=contact,
-        energy_dissipated=p.input_work,
-        outcome=p.meta["outcome"],
-        reason=p.meta["reason"],
-        dF=dF,
-    )
-    si = si_report(
-        setup, "bench" if args.bench else "options", dl_max=dl_max, F_max=F_max,
-        energy_dissipated=p.input_work, dF=dF,
-    )  # fmt: skip
-    s.update(si)
-    if stem is not None:
-        from .plotting import plot_cycle
-
-        p.to_csv(stem.with_suffix(".csv"))
-        add_si_columns(stem.with_suffix(".csv"), setup)
-        plot_cycle(p, stem.with_suffix(".png"))
-        s["files"] = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")] + [str(ck)]
-        s["files"] += _write_rods(p, args.out, f"cycle_{args.direction}")
-        write_json(stem.with_suffix(".json"), s)
-    if args.json:
-        _print_json(s)
-        return 0
-    sup = "C" if args.direction == "push" else "T"
-    print(_header(f"load-unload cycle ({args.direction}, dF = {dF:g})", channel, friction))
-    if exists:
-        print(f"  dl_max = Delta_l_max^({sup}) = {_fmt(dl_max)} r_o   at F_max = {F_max:+.6f} EI/r_o^2")
-        print(f"  contact at protrusion: {contact}")
-    else:
-        turn = (
-            "" if p.meta["outcome"] == "slips_at_once" else f"; loading turned at F_A = {F_max:+.6f} EI/r_o^2"
+        r = run_cycle(
+            channel,
+            friction,
+            direction=args.direction,
+            dF=dF,
+            F_limit=F_limit,
+            discretisation=disc,
+            setup=setup,
+            setup_source=_setup_source(args),
+            out=args.out,
+            checkpoint=ck,
+            resume=resume,
+            progress=progress,
         )
-        print(f"  dl_max does not exist ({p.meta['reason']}){turn}")
-    print(f"  energy dissipated (work of F_A over the cycle) = {p.input_work:.6g} EI/r_o")
-    if si:
-        print(si_text(si))
-    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s):")
-    print("\n".join(_event_lines(p)))
-    for f in s.get("files", []):
-        print(f"  wrote {f}")
+    seconds = time.perf_counter() - t0
+    if args.json:
+        _print_json(r.summary)
+    else:
+        _print_cycle(r, args.direction, channel, friction, seconds)
     return 0
 
 
@@ -607,89 +575,31 @@ def _cmd_sinusoid(args, mode: str) -> int:
     amplitude = _positive("amplitude", args.amplitude, "r_o")
     samples = sinusoid_samples(args.cycles, args.steps_per_quarter)  # checks cycles and steps_per_quarter
     every = _count("save_every", args.save_every)
-    out = args.out
-    _prepare_out(out)
-    csv = None if out is None else out / "sinusoid.csv"
-    calls = [0]
-
+    _prepare_out(args.out)
     t0 = time.perf_counter()
     # the first sample (t = 0) is the unloaded start: every later one is a step of the bar
     with progress_bar("sinusoid", total=len(samples) - 1, unit="sample", mode=mode) as progress:
-
-        def save(p: Path) -> None:
-            calls[0] += 1
-            v = p.results[-1].values
-            progress.advance(state=f"dl_A = {v['dl_A']:+.4f}  dl_B = {v['dl_B']:+.6f}  {p.results[-1].label}")
-            if csv is not None and calls[0] % every == 0:
-                write_paths_csv(csv, [p], [sinusoid_times(p, amplitude)])
-
         ck, resume = _checkpoint(args, "sinusoid", progress)
-        try:
-            p = sinusoid(
-                channel,
-                friction,
-                amplitude=amplitude,
-                cycles=args.cycles,
-                steps_per_quarter=args.steps_per_quarter,
-                discretisation=disc,
-                progress=progress,
-                on_step=save,
-                checkpoint=ck,
-                resume=resume,
-            )
-        except StepperError as exc:
-            _partial(exc, channel, friction, Control.DISPLACEMENT, csv, amplitude)
-            raise
+        r = run_sinusoid(
+            channel,
+            friction,
+            amplitude=amplitude,
+            cycles=args.cycles,
+            steps_per_quarter=args.steps_per_quarter,
+            save_every=every,
+            discretisation=disc,
+            setup=setup,
+            setup_source=_setup_source(args),
+            out=args.out,
+            checkpoint=ck,
+            resume=resume,
+            progress=progress,
+        )
     seconds = time.perf_counter() - t0
-    t = sinusoid_times(p, amplitude)
-    phases = output_phases(p, t)
-    s = path_summary(p)
-    s.pop("stuck_fraction", None)  # counts equilibria by clamp mode; the time share below is the physics
-    duration = float(t[-1]) if len(t) else 0.0
-    stuck = sum(ph["end"] - ph["start"] for ph in phases if ph["phase"] == "ST")
-    index = {id(r): i for i, r in enumerate(p.results)}
-    for ev, e in zip(s["events"], p.events, strict=True):
-        ev["t"] = float(t[index[id(e.result)]])
-    s.update(
-        phases=phases,
-        stuck_time_fraction=stuck / duration if duration > 0 else None,
-        steps_per_quarter=args.steps_per_quarter,
-    )
-    si = si_report(
-        setup, "bench" if args.bench else "options", amplitude=amplitude, output_top=s["output_top"],
-        output_valley=s["output_valley"], input_work=s["input_work"],
-    )  # fmt: skip
-    s.update(si)
-    if out is not None:
-        from .plotting import plot_sinusoid
-
-        write_paths_csv(out / "sinusoid.csv", [p], [t])
-        add_si_columns(out / "sinusoid.csv", setup)
-        plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
-        s["files"] = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")] + [str(ck)]
-        s["files"] += _write_rods(p, out, "sinusoid")
-        write_json(out / "sinusoid.json", s)
     if args.json:
-        _print_json(s)
-        return 0
-    print(_header(f"sinusoid (amplitude {amplitude:g} r_o, {args.cycles:g} cycles)", channel, friction))
-    print(f"  output amplitude: top {s['output_top']:.6f} r_o, valley {s['output_valley']:.6f} r_o")
-    for lm in s["lost_motion"]:
-        if lm["travel"] is None:
-            print(f"  reversal at dl_A = {lm['reversal_input']:+.4f}: the output does not move again")
-        else:
-            print(
-                f"  reversal at dl_A = {lm['reversal_input']:+.4f}: lost motion {lm['travel']:.6f} r_o "
-                f"(output moves again at dl_A = {lm['output_moves_at']:+.6f})"
-            )
-    print("  output end phases (ST: B stuck, RB: rigid body):")
-    for ph in phases:
-        print(f"    {ph['phase']}  t = {ph['start']:.4f} .. {ph['end']:.4f}")
-    if si:
-        print(si_text(si))
-    print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s)")
-    for f in s.get("files", []):
-        print(f"  wrote {f}")
+        _print_json(r.summary)
+    else:
+        _print_sinusoid(r, amplitude, args.cycles, channel, friction, seconds)
     return 0
 
 

@@ -13,7 +13,8 @@ the cases explicitly (a JSON list of objects with the same keys). With ``--out D
 finished case is appended to ``DIR/sweep_<kind>.jsonl`` at once
 (:mod:`elastica_nlp.sweep_file`), and ``DIR/sweep_<kind>.csv`` and ``.json`` hold the rows in
 case order at the end; ``--resume`` continues a stopped sweep and computes only the missing
-cases. The rows are the same whichever executor ran them (:func:`elastica_nlp.sweep.sweep`).
+cases. The rows are the same whichever executor ran them (:func:`elastica_nlp.sweep.sweep`); the
+summary and the files are :func:`elastica_nlp.commands.run_sweep`'s.
 
 Exit status: 0 every case computed, 1 some case has no answer (its row says why; the files are
 complete) or a computation failed outright, 2 bad input.
@@ -29,20 +30,11 @@ import time
 from pathlib import Path
 
 from .cli_units import add_si_input, add_si_options, apply_si_geometry, physical_setup, resolve_si_inputs
+from .commands import run_sweep
 from .inputs import Discretisation
-from .io import clean, write_csv, write_json
+from .io import clean
 from .progress import progress_bar
-from .sweep import (
-    CASE_KEYS,
-    SweepRun,
-    _channel_of,
-    columns,
-    grid_cases,
-    normalise_cases,
-    sweep,
-    sweep_info,
-    zip_cases,
-)
+from .sweep import CASE_KEYS, SweepRun, _channel_of, grid_cases, normalise_cases, sweep_info, zip_cases
 
 __all__ = ["add_parser"]
 
@@ -251,15 +243,16 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
     t0 = time.perf_counter()
     try:
         with progress_bar(f"sweep {kind}", total=len(raw), unit="case", mode=mode) as progress:
-            rows = sweep(
+            summary = run_sweep(
                 raw,
-                run=run,
-                workers=None if client is not None else workers,
+                run,
+                workers=workers,
                 client=client,
-                out=jsonl,
+                stem=stem,
                 resume=args.resume,
+                setup=setup,
+                setup_source="bench" if args.bench else "options",
                 progress=progress,
-                units=setup,
             )
     finally:
         if client is not None:
@@ -267,25 +260,8 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
         if cluster is not None:
             cluster.close()
     seconds = time.perf_counter() - t0
+    rows = summary["rows"]
     errors = [r for r in rows if r["status"] != "ok"]
-    cols = columns(kind) + [k for k in (rows[0] if rows else {}) if k not in columns(kind)]
-    summary = {
-        "kind": kind,
-        "run": run.to_dict(),
-        "cases": len(rows),
-        "errors": len(errors),
-        **(
-            {"physical": {**setup.to_dict(), "source": "bench" if args.bench else "options"}} if setup else {}
-        ),
-        "units": "dimensionless: lengths / r_o, forces / (EI/r_o^2), energies / (EI/r_o); SI columns with "
-        "the unit as suffix (_mm, _N, _mJ)",
-        "columns": cols,
-        "rows": rows,
-    }
-    if stem is not None:
-        write_csv(stem.with_suffix(".csv"), rows, cols)
-        write_json(stem.with_suffix(".json"), summary)
-        summary["files"] = [str(stem.with_suffix(x)) for x in (".jsonl", ".csv", ".json")]
     where = f"Dask {args.dask}" if args.dask else f"{workers or os.cpu_count()} process(es)"
     if args.json:
         print(json.dumps(clean(summary), indent=2, allow_nan=False))

@@ -22,14 +22,11 @@ same columns appended; text output names the units.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 from ._validate import check_finite, check_positive
-from .io import write_csv
-from .units import PAPER_BENCH, SI_QUANTITIES, PhysicalSetup
+from .units import PAPER_BENCH, PhysicalSetup
 
 __all__ = [
     "add_si_options",
@@ -37,9 +34,7 @@ __all__ = [
     "apply_si_geometry",
     "physical_setup",
     "resolve_si_inputs",
-    "si_report",
     "si_text",
-    "add_si_columns",
 ]
 
 #: option dest -> (the dimensionless option's dest, unit of the suffixed form, default)
@@ -276,18 +271,8 @@ def resolve_si_inputs(
             setattr(args, plain, float(convert(check_finite(dest, si, unit))))
 
 
-def si_report(setup: PhysicalSetup | None, source: str = "options", **dimensionless: float | None) -> dict:
-    """JSON fields for a physical set-up: ``{"physical": {...}, "dl_max_mm": ..., ...}``; {} without one.
-
-    ``dimensionless`` are the values to convert by name (:meth:`PhysicalSetup.si_fields`).
-    """
-    if setup is None:
-        return {}
-    return {"physical": {**setup.to_dict(), "source": source}, **setup.si_fields(dimensionless)}
-
-
 def si_text(report: dict) -> str:
-    """One line of text for :func:`si_report`'s fields (empty without a set-up)."""
+    """One line of text for :func:`~elastica_nlp.units.si_report`'s fields (empty without a set-up)."""
     if not report:
         return ""
     ph = report["physical"]
@@ -301,23 +286,3 @@ def si_text(report: dict) -> str:
         f"  in SI (r_o = {1e3 * ph['r_outer_m']:.4g} mm, r_i = {1e3 * ph['r_inner_m']:.4g} mm, "
         f"EI = {ph['EI_N_m2']:.4g} N m^2, force scale {ph['force_scale_N']:.4g} N): " + ", ".join(parts)
     )
-
-
-def add_si_columns(path: str | Path, setup: PhysicalSetup | None) -> None:
-    """Append to the CSV file ``path`` the SI columns of its dimensionless columns (``F_A`` ->
-    ``F_A_N``, ``dl`` -> ``dl_mm``, ...; :data:`~elastica_nlp.units.SI_QUANTITIES`), in place
-    (atomically). The cells read back exactly (they are shortest round-trip decimals), so the
-    converted values are those of the computed numbers. Nothing happens without a set-up."""
-    if setup is None:
-        return
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        columns = list(reader.fieldnames or [])
-        rows = list(reader)
-    known = [c for c in columns if c in SI_QUANTITIES]
-    extra = [f"{c}_{SI_QUANTITIES[c]}" for c in known]
-    out = []
-    for r in rows:
-        vals = {c: (float(r[c]) if r[c] not in ("", None) else None) for c in known}
-        out.append({**r, **setup.si_fields(vals)})
-    write_csv(path, out, columns + extra)

@@ -3,7 +3,8 @@
 The model works in dimensionless variables: lengths are divided by the outer radius r_o,
 forces by EI/r_o^2, moments by EI/r_o and distributed forces by EI/r_o^3. A
 :class:`PhysicalSetup` holds r_o, r_i and EI and converts between those variables and SI
-(or millimetres for lengths).
+(or millimetres for lengths); :func:`si_report` and :func:`add_si_columns` add the SI values to a
+result's JSON fields and CSV file.
 
 Examples
 --------
@@ -15,16 +16,19 @@ Examples
 
 from __future__ import annotations
 
+import csv
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from elastica_nlp._validate import check_finite, check_positive
 from elastica_nlp.inputs import CircularChannel
+from elastica_nlp.io import write_csv
 
-__all__ = ["PhysicalSetup", "PAPER_BENCH", "SI_QUANTITIES"]
+__all__ = ["PhysicalSetup", "PAPER_BENCH", "SI_QUANTITIES", "si_report", "add_si_columns"]
 
 _EI_UNIT = "N·m²"
 
@@ -253,3 +257,33 @@ class PhysicalSetup:
 #: r_o = 10 cm; SK5 carbon-steel strip, E = 205 GPa, section 46 mm x 0.1 mm bending about the
 #: 0.1 mm direction. EI = 7.858e-4 N·m², force scale 7.858e-2 N.
 PAPER_BENCH = PhysicalSetup.from_rectangular_section(r_o=0.10, r_i=0.08, E=205e9, b=0.046, h=0.1e-3)
+
+
+def si_report(setup: PhysicalSetup | None, source: str = "options", **dimensionless: float | None) -> dict:
+    """JSON fields for a physical set-up: ``{"physical": {...}, "dl_max_mm": ..., ...}``; {} without one.
+
+    ``dimensionless`` are the values to convert by name (:meth:`PhysicalSetup.si_fields`).
+    """
+    if setup is None:
+        return {}
+    return {"physical": {**setup.to_dict(), "source": source}, **setup.si_fields(dimensionless)}
+
+
+def add_si_columns(path: str | Path, setup: PhysicalSetup | None) -> None:
+    """Append to the CSV file ``path`` the SI columns of its dimensionless columns (``F_A`` ->
+    ``F_A_N``, ``dl`` -> ``dl_mm``, ...; :data:`SI_QUANTITIES`), in place
+    (atomically). The cells read back exactly (they are shortest round-trip decimals), so the
+    converted values are those of the computed numbers. Nothing happens without a set-up."""
+    if setup is None:
+        return
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        columns = list(reader.fieldnames or [])
+        rows = list(reader)
+    known = [c for c in columns if c in SI_QUANTITIES]
+    extra = [f"{c}_{SI_QUANTITIES[c]}" for c in known]
+    out = []
+    for r in rows:
+        vals = {c: (float(r[c]) if r[c] not in ("", None) else None) for c in known}
+        out.append({**r, **setup.si_fields(vals)})
+    write_csv(path, out, columns + extra)

@@ -159,12 +159,14 @@ def test_sinusoid_fig7(capsys, tmp_path) -> None:
 def _no_computation(monkeypatch):
     """Make any computation fail loudly: input problems must be found before it starts."""
     import elastica_nlp.cli as cli
+    import elastica_nlp.commands as commands
 
     def boom(*a, **k):
         raise AssertionError("the computation started")
 
-    for name in ("max_insertion", "load_unload", "sinusoid", "run_paper"):
-        monkeypatch.setattr(cli, name, boom)
+    for name in ("max_insertion", "load_unload", "sinusoid"):
+        monkeypatch.setattr(commands, name, boom)
+    monkeypatch.setattr(cli, "run_paper", boom)
 
 
 @pytest.mark.parametrize(
