@@ -66,6 +66,7 @@ from .commands import CommandResult, run_cycle, run_max_insertion, run_sinusoid
 from .config import load_config
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
+from .interrupt import deferred_interrupts
 from .io import clean
 from .paper import event_letter, format_table, run_paper
 from .paths import Path, sinusoid_samples
@@ -674,7 +675,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if getattr(args, "config", None) is not None:
             _apply_config(args, argv, parser)
-        return args.func(args, mode)
+        with deferred_interrupts():  # Ctrl-C stops between steps, never inside a solve
+            return args.func(args, mode)
     except ValueError as exc:
         print(f"{PROG}: error: {_one_line(_with_source(str(exc), args))}", file=sys.stderr)
         return 2
@@ -686,7 +688,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         ck = getattr(args, "_checkpoint", None)
-        saved = f"; the steps finished so far are in {ck}: continue with --resume" if ck else ""
+        what = getattr(args, "_finished", "steps")
+        saved = f"; the {what} finished so far are in {ck}: continue with --resume" if ck else ""
         print(f"{PROG}: error: interrupted{saved}", file=sys.stderr)
         return 130
 

@@ -265,6 +265,8 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR: a sweep is saved in its output folder")
     stem = None if args.out is None else args.out / f"sweep_{kind.replace('-', '_')}"
+    if stem is not None:  # named by the message of a Ctrl-C (cli.main)
+        args._checkpoint, args._finished = stem.with_suffix(".jsonl"), "cases"
     jsonl = None if stem is None else stem.with_suffix(".jsonl")
     if jsonl is not None:
         _prepare_out(args.out)

@@ -22,6 +22,7 @@ import numpy as np
 from ._validate import check_bool, check_enum, check_instance, check_optional
 from .channels import Channel
 from .inputs import Discretisation, Friction, SolverOptions, check_finite
+from .interrupt import deferring
 from .newton import square_system
 from .nlp import EquilibriumProblem, get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
@@ -331,10 +332,12 @@ def _interruptible(solver, args: dict):
     KeyboardInterrupt and returns a failed solve (``NonIpopt_Exception_Thrown``). The stepper
     would take that for a hard step and retry, so a run could not be stopped at all. The SIGINT
     handler is wrapped for the duration of the call to notice the interrupt, which is raised
-    again once the solver has returned.
+    again once the solver has returned. Inside :func:`~elastica_nlp.interrupt.deferred_interrupts`
+    (every command line run) the interrupt is only noted and CasADi never sees it.
     """
-    if threading.current_thread() is not threading.main_thread():
-        return solver(**args)  # signal handlers live in the main thread only
+    if threading.current_thread() is not threading.main_thread() or deferring():
+        # signal handlers live in the main thread only; a deferred Ctrl-C is raised between steps
+        return solver(**args)
     previous = signal.getsignal(signal.SIGINT)
     if not callable(previous):
         return solver(**args)  # SIGINT ignored or default: nothing of Python's to wrap

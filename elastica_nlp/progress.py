@@ -37,6 +37,7 @@ from contextlib import contextmanager
 from typing import IO, Any
 
 from ._validate import check_callable, check_count, describe
+from .interrupt import check_interrupt
 
 __all__ = ["MODES", "Progress", "as_progress", "progress_bar", "resolve_mode"]
 
@@ -151,7 +152,11 @@ class Progress:
 
     # -- the drivers' hook -----------------------------------------------------------------------
     def __call__(self, msg: str) -> None:
-        """A driver's line: printed in ``"log"`` mode, the bar's current state in ``"bar"`` mode."""
+        """A driver's line: printed in ``"log"`` mode, the bar's current state in ``"bar"`` mode.
+
+        A Ctrl-C noted by :func:`~elastica_nlp.interrupt.deferred_interrupts` is raised here.
+        """
+        check_interrupt()
         if self.mode == "log":
             self._print(msg)
         elif self._bar is not None:
@@ -166,6 +171,7 @@ class Progress:
         In ``"log"`` mode nothing is printed: the line log is the drivers' lines (and the
         sweep's line per finished case, which it passes to the call).
         """
+        check_interrupt()
         n = check_count("n", n, 0)
         self.done += n
         if self._bar is not None:

@@ -25,6 +25,7 @@ from .channels import Channel
 from .checkpoint import Journal
 from .equilibrium import Guess, Reference, StepResult, check_inputs, solve_equilibrium
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction, SolverOptions, Wall, check_finite
+from .interrupt import check_interrupt
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .state import CONVERGED
 
@@ -446,6 +447,7 @@ class Stepper:
             ) from None
         if self.journal is not None:
             self._record(state, target, out)
+        check_interrupt()  # a Ctrl-C during the step stops here, after its checkpoint line
         return out
 
     # -- checkpoint ---------------------------------------------------------------------
