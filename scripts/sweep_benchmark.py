@@ -1,7 +1,7 @@
 """Speed-up of a parameter sweep: serially, on a process pool and on a Dask LocalCluster, in one run.
 
-The sweep is ``max-insertion`` (push) over a grid of span angles psi and clamp frictions mu_B at
-eta = 0.8, mu_l = 0.5: ``--points`` cases in all (default 100 = 10 psi x 10 mu_B; mu_B runs
+The sweep is ``max-insertion`` (push; ``--kind cycle`` for load-unload cycles) over a grid of
+span angles psi and clamp frictions mu_B at eta = 0.8, mu_l = 0.5: ``--points`` cases in all (default 100 = 10 psi x 10 mu_B; mu_B runs
 from 0.2 to 2.0, so the grid holds cases where B slips at once, cases with point and with line
 contact at protrusion). The same cases are run
 
@@ -11,9 +11,11 @@ contact at protrusion). The same cases are run
    installed: ``pip install ".[dask]"``),
 
 and the rows of 2 and 3 are compared with the serial ones, bit for bit. The wall time of each
-and the speed-up (serial wall time / parallel wall time) are printed. The pool and the cluster
-are started before the clock starts (a cluster's start-up is a one-off cost of a session); the
-problem builds in each fresh worker process are inside the timing, as for any user.
+and the speed-up (serial wall time / parallel wall time) are printed. The pool's processes are
+started before anything is computed, so that they do not inherit the serial run's built problems
+(a forked process would), and the cluster before its clock starts (its start-up is a one-off cost
+of a session, and so is importing the package in its workers, which the pool's forked processes
+inherit): the problem builds in every worker are inside the timing, as for any user.
 
 A measurement, not a test: timings depend on the machine and its load. Exit status 1 if the
 parallel rows differ from the serial ones.
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import importlib
 import json
 import math
 import os
@@ -43,7 +46,7 @@ __all__ = ["main", "cases"]
 
 
 def cases(points: int) -> list[dict]:
-    """About ``points`` max-insertion cases: a psi x mu_B grid (psi 100..170 deg, mu_B 0.2..2.0)."""
+    """About ``points`` cases: a psi x mu_B grid (psi 100..170 deg, mu_B 0.2..2.0), pushing."""
     n_psi = max(1, int(math.floor(math.sqrt(points))))
     n_mu = max(1, int(math.ceil(points / n_psi)))
     psi = [float(x) for x in np.round(np.linspace(100.0, 170.0, n_psi), 6)]
@@ -61,6 +64,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--points", type=int, default=100, help="number of cases (default 100)")
     ap.add_argument("--workers", type=int, default=2, help="processes / Dask workers (default 2)")
+    ap.add_argument(
+        "--kind",
+        choices=("max-insertion", "cycle"),
+        default="max-insertion",
+        help="what each case computes (default max-insertion, ~0.1 s a case; cycle ~0.5 s)",
+    )
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ap.add_argument("--out", type=Path, default=None, help="also write sweep_benchmark.json here")
@@ -68,14 +77,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.points < 1 or args.workers < 1:
         ap.error("--points and --workers must be >= 1")
     cs = cases(args.points)
-    print(f"{len(cs)} max-insertion cases; serial ...", file=sys.stderr, flush=True)
-    serial, t_serial = _timed(lambda: sweep(cs, run="max-insertion", workers=1))
-    runs: dict[str, dict] = {"serial": {"seconds": t_serial, "speedup": 1.0, "rows_equal_serial": True}}
-
-    print(f"process pool of {args.workers} ...", file=sys.stderr, flush=True)
     with cf.ProcessPoolExecutor(args.workers) as pool:
-        list(pool.map(abs, range(args.workers)))  # the processes exist before the clock starts
-        rows, t = _timed(lambda: sweep(cs, run="max-insertion", executor=pool))
+        # the processes exist before anything is built in this one (cold workers)
+        list(pool.map(time.sleep, [0.2] * args.workers))
+        print(f"{len(cs)} {args.kind} cases; serial ...", file=sys.stderr, flush=True)
+        serial, t_serial = _timed(lambda: sweep(cs, run=args.kind, workers=1))
+        runs: dict[str, dict] = {"serial": {"seconds": t_serial, "speedup": 1.0, "rows_equal_serial": True}}
+        print(f"process pool of {args.workers} ...", file=sys.stderr, flush=True)
+        rows, t = _timed(lambda: sweep(cs, run=args.kind, executor=pool))
     runs["process_pool"] = {"seconds": t, "speedup": t_serial / t, "rows_equal_serial": rows == serial}
 
     if not args.no_dask:
@@ -90,7 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                              dashboard_address=None) as cluster,
                 Client(cluster) as client,
             ):  # fmt: skip
-                rows, t = _timed(lambda: sweep(cs, run="max-insertion", client=client))
+                # like the pool's forked processes, the workers have the package imported (not built)
+                client.run(importlib.import_module, "elastica_nlp.sweep")
+                rows, t = _timed(lambda: sweep(cs, run=args.kind, client=client))
             runs["dask_local_cluster"] = {
                 "seconds": t,
                 "speedup": t_serial / t,
@@ -102,6 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         outcomes[key] = outcomes.get(key, 0) + 1
     result = {
         "benchmark": "elastica_nlp sweep speed-up (issue 10)",
+        "kind": args.kind,
         "cases": len(cs),
         "workers": args.workers,
         "cpus": os.cpu_count(),
@@ -114,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(result, indent=2))
     else:
         kinds = ", ".join(f"{k} {v}" for k, v in outcomes.items())
-        print(f"{len(cs)} cases ({kinds}), {args.workers} workers:")
+        print(f"{len(cs)} {args.kind} cases ({kinds}), {args.workers} workers:")
         for name, r in runs.items():
             print(
                 f"  {name:<19} {r['seconds']:7.2f} s  speed-up {r['speedup']:.2f}"
