@@ -1,9 +1,9 @@
 """Speed-up of a parameter sweep: serially, on a process pool and on a Dask LocalCluster, in one run.
 
 The sweep is ``max-insertion`` (push; ``--kind cycle`` for load-unload cycles) over a grid of
-span angles psi and clamp frictions mu_B at eta = 0.8, mu_l = 0.5: ``--points`` cases in all (default 100 = 10 psi x 10 mu_B; mu_B runs
-from 0.2 to 2.0, so the grid holds cases where B slips at once, cases with point and with line
-contact at protrusion). The same cases are run
+span angles psi and clamp frictions mu_B at eta = 0.8, mu_l = 0.5: ``--points`` cases in all
+(default 100 = 10 psi x 10 mu_B; mu_B runs from 0.2 to 2.0, so the grid holds cases where B slips
+at once, cases with point and with line contact at protrusion). The same cases are run
 
 1. serially in this process (``workers=1``),
 2. on a ``ProcessPoolExecutor`` of ``--workers`` processes (``sweep(workers=N)``),
