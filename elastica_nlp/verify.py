@@ -548,7 +548,7 @@ def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:
     ys = np.concatenate([sh.y] + [st[2] for *_, st, _ in ch.pieces])
     bounds = np.cumsum([sh.x.size] + [st.shape[1] for *_, st, _ in ch.pieces])
     for w in (Wall.OUTER, Wall.INNER):
-        gaps = np.asarray(channel.clearance(xs, ys, w), dtype=float)
+        gaps = channel.clearance_minima(xs, ys, w, bounds)  # exact at each group's minimum
         best = float(np.min(gaps[: bounds[0]]))
         curves, spans = [], []
         for i, (_s0, _s1, s, st, n) in enumerate(ch.pieces):
@@ -577,7 +577,7 @@ def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:
             out.append(best)
             continue
         r = np.concatenate(spans, axis=1)
-        g_all = np.asarray(channel.clearance(r[0], r[1], w), dtype=float)
+        g_all = channel.clearance_minima(r[0], r[1], w, 65 * np.arange(1, len(curves) + 1))
         vertices = []
         for k_piece, (curve, d) in enumerate(curves):
             g = g_all[65 * k_piece : 65 * (k_piece + 1)]

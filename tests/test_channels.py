@@ -298,3 +298,36 @@ def test_users_own_walls_reproduce_the_built_in_ellipse() -> None:
     built_in = max_insertion(EllipticChannel(150.0, 0.8, b), fr, dF=0.5)
     assert mine.dl_max == pytest.approx(built_in.dl_max, abs=1e-9)
     assert [e.kind for e in mine.path.events] == [e.kind for e in built_in.path.events]
+
+
+@pytest.mark.parametrize("aspect", [0.9, 1.1])
+def test_screened_clearance_minima_are_the_exact_ones(aspect):
+    """clearance_minima (the verification's screen) gives every group's smallest clearance, where
+    it is and its neighbours as clearance() does, on point groups near, far from and through the
+    walls; the screened values elsewhere are within the sample spacing of the exact ones."""
+    from elastica_nlp.channels import EllipticChannel
+    from elastica_nlp.inputs import Wall
+
+    ch = EllipticChannel(150.0, 0.8, aspect)
+    rng = np.random.default_rng(7)
+    for w in (Wall.OUTER, Wall.INNER):
+        g = ch.wall(w).sample(ch.p, 300)
+        inward = np.stack([g.ty, -g.tx]) * (1.0 if w is Wall.OUTER else -1.0)
+        groups = []
+        for k in rng.integers(0, 300, size=30):
+            t = np.linspace(-1.0, 1.0, int(rng.integers(5, 80)))
+            idx = np.clip(k + (t * 30).astype(int), 0, 299)
+            depth = rng.uniform(-0.01, 0.15) + rng.uniform(0.0, 0.05) * t**2  # some penetrate
+            groups.append(g.point[:, idx] + inward[:, idx] * depth)
+        ends = np.cumsum([q.shape[1] for q in groups])
+        pts = np.concatenate(groups, axis=1)
+        exact = ch.clearance(pts[0], pts[1], w)
+        screened = ch.clearance_minima(pts[0], pts[1], w, ends)
+        assert np.max(np.abs(screened - exact)) < 1e-3
+        for a, b in zip(np.r_[0, ends[:-1]], ends, strict=True):
+            e, s = exact[a:b], screened[a:b]
+            j = int(np.argmin(s))
+            assert s[j] == pytest.approx(e.min(), abs=1e-14) and s[j] == pytest.approx(e[j], abs=1e-14)
+            for n in (j - 1, j + 1):
+                if 0 <= n < b - a:
+                    assert s[n] == pytest.approx(e[n], abs=1e-14)

@@ -224,6 +224,39 @@ class Channel(ABC):
         gap = self.project(x, y, side)[1]
         return float(gap[0]) if np.ndim(x) == 0 else gap
 
+    def clearance_minima(self, x, y, side: Wall, ends) -> np.ndarray:
+        """Clearances of consecutive groups of points (group i ends before index ``ends[i]``), exact
+        (as :meth:`clearance`) where a group's minimum can be and at their neighbours, screened
+        elsewhere: each group's minimum, its location and the values next to it are those of
+        :meth:`clearance`, the other values approximations (within h/2, see below) from the wall's
+        samples.
+
+        The screen: d_s, the distance to the nearest of the wall's samples, lies within h/2 of the
+        distance d to the wall (h the largest sample spacing), and for d_s > 4 h the nearest
+        sample's normal gives the sign, so the screened value is within h/2 of the clearance.
+        Exact are: every point with d_s <= 4 h or whose nearest sample is next to a wall end, and
+        every point screened within h of the smallest screened value of the others in its group
+        (the minimum is among them: docs/model.md, "Cost"), and the neighbours of those.
+        """
+        q = np.stack([np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))])
+        tree, _, pts, nrm, h = self._screen(side)
+        d, idx = tree.query(q.T)
+        sgn = np.where(np.sum((q - pts[:, idx]) * nrm[:, idx], axis=0) < 0, -1.0, 1.0)
+        gaps = sgn * d
+        exact = (d <= 4 * h) | (idx <= 2) | (idx >= pts.shape[1] - 3)
+        start = 0
+        for end in ends:
+            far = ~exact[start:end]
+            if far.any():
+                floor = float(np.min(gaps[start:end][far]))
+                exact[start:end] |= gaps[start:end] <= floor + h
+            start = end
+        exact[:-1] |= exact[1:]  # the neighbours (of a group's minimum, for its parabola)
+        exact[1:] |= exact[:-1].copy()
+        if exact.any():
+            gaps[exact] = self.project(q[0, exact], q[1, exact], side)[1]
+        return gaps
+
     def wall_point(self, u: float, side: Wall) -> tuple[float, float]:
         """Position of ``side`` at wall parameter ``u``."""
         g = self.wall(side).geometry(np.array([u]), self.p)
@@ -252,10 +285,16 @@ class Channel(ABC):
         return s_c
 
     def _tree(self, side: Wall):
+        return self._screen(side)[:2]
+
+    def _screen(self, side: Wall):
+        """(k-d tree of 4001 wall samples, their parameters, points, normals into the channel, an
+        upper bound of the arc length between neighbouring samples)."""
         cache = self.__dict__.setdefault("_trees", {})
         if side not in cache:
             g = self.wall(side).sample(self.p, 4001)
-            cache[side] = (cKDTree(g.point.T), g.u)
+            chord = float(np.max(np.hypot(*np.diff(g.point, axis=1))))
+            cache[side] = (cKDTree(g.point.T), g.u, g.point, side_normal(g, side), 1.01 * chord)
         return cache[side]
 
     # -- checks ------------------------------------------------------------------------------------

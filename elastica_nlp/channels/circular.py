@@ -194,6 +194,10 @@ class CircularChannel(Channel):
             d = np.hypot(np.asarray(x, float) - ox, np.asarray(y, float) - oy)
         return (1.0 - d) if Wall(side) is Wall.OUTER else (d - self.eta)
 
+    def clearance_minima(self, x, y, side: Wall, ends) -> np.ndarray:
+        """:meth:`clearance` at every point (the closed form costs less than a screen)."""
+        return np.asarray(self.clearance(np.asarray(x, float), np.asarray(y, float), side), dtype=float)
+
     def closest_approach(self, shape, side: Wall, s_B: float) -> tuple[float, float]:
         """Farthest from O (outer wall) or nearest (inner) of 401 samples; the wall parameter is the
         rod's tangent angle there."""
