@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ._rk4 import rk4
 from .channels import Channel
 from .inputs import Discretisation
 from .patterns import Pattern
@@ -64,15 +65,7 @@ def make_interval(substeps: int) -> ca.Function:
     def f(z):
         return ca.vertcat(z[3], ca.cos(z[0]), ca.sin(z[0]), n[0] * ca.sin(z[0]) - n[1] * ca.cos(z[0]))
 
-    z = X
-    dt = h / substeps
-    for _ in range(substeps):
-        k1 = f(z)
-        k2 = f(z + dt / 2 * k1)
-        k3 = f(z + dt / 2 * k2)
-        k4 = f(z + dt * k3)
-        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4_interval", [X, n, h], [z], ["X", "n", "h"], ["X_next"])
+    return ca.Function("rk4_interval", [X, n, h], [rk4(f, X, h, substeps)], ["X", "n", "h"], ["X_next"])
 
 
 @dataclass

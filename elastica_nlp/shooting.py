@@ -81,7 +81,15 @@ from elastica_nlp._validate import check_instance
 from elastica_nlp.channels import Channel, CircularChannel
 from elastica_nlp.inputs import Friction, Wall, check_finite
 
-__all__ = ["ShootingSolution", "shoot", "rod_state", "line_contact_profile", "VALUE_KEYS", "WALL_KEYS"]
+__all__ = [
+    "ShootingSolution",
+    "shoot",
+    "shoot_like",
+    "rod_state",
+    "line_contact_profile",
+    "VALUE_KEYS",
+    "WALL_KEYS",
+]
 
 RTOL, ATOL = 1e-12, 1e-13
 #: Largest max-abs residual accepted as converged (the Newton target is ~1e-11).
@@ -664,6 +672,26 @@ def shoot(
         success=bool(best_res <= RESIDUAL_TOL),
         residual=best_res,
         message="; ".join([msg, *warn]),
+    )
+
+
+def shoot_like(result, guess: dict[str, float] | None = None) -> ShootingSolution:
+    """The equilibrium of an NLP :class:`~elastica_nlp.equilibrium.StepResult` solved again by
+    shooting: the same channel, friction, contact, wall, friction modes, control, input value and
+    references (``result.reference``), started from ``guess`` (a dict of starting values)."""
+    r = result
+    return shoot(
+        r.channel,
+        r.friction,
+        contact=r.pattern.contact.value,
+        wall=None if r.pattern.wall is None else r.pattern.wall.value,
+        wall_mode=None if r.wall_mode is None else r.wall_mode.value,
+        clamp_mode=r.clamp_mode.value,
+        control=r.control.value,
+        value=r.value,
+        slip_ref=r.reference.slip,
+        dl_B_ref=r.reference.dl_B,
+        guess=guess,
     )
 
 

@@ -143,15 +143,8 @@ def reintegrate(channel: Channel, pattern: Pattern, v: dict[str, float], *, poin
 def _line_contact(channel, wall, sw, v, zC, n, points, svals, pieces, sols):
     """Integrate the contact segment C-D along the wall; return the rod state at D, the force beyond
     D and the integrated end values (u_D, theta_D, q_min)."""
-    p = channel.p
-    mu, u_C, thC = v["mu"], v["u_C"], zC[0]
-    gC = wall.geometry(np.array([u_C]), p)
-    P_L = -float(n @ _t(thC))
-    Q_L = -float(n @ _nr(thC))
-    R_C = sw * (-float(gC.dkappa[0]) - Q_L)  # the shear jumps to -kappa_w'(C)
-    P_CR = P_L - mu * R_C
-    length = v["s_D"] - v["s_C"]
-    z0 = np.array([u_C, thC, P_CR])
+    p, mu = channel.p, v["mu"]
+    z0, length, R_C = _contact_start(wall, p, sw, v, zC, n)
     # a contact of negative length is the analytic continuation the event search needs just past
     # line -> point (inadmissible, reported by the contact_length margin): integrate backwards then
     if length != 0:
@@ -487,18 +480,23 @@ def _contact_integrator(wall, samples: int) -> ca.Function:
     return ca.integrator("verify_contact", "cvodes", dae, 0.0, tau, _CVODES)
 
 
-def _line_contact_fast(channel, wall, sw, v, zC, n) -> dict:
-    """The contact segment C-D integrated along the wall from the node state at C: the force beyond
-    D, the integrated end (u_D, theta_D), the rod state at D and the normal load along C-D."""
-    p = channel.p
-    mu, u_C, thC = v["mu"], v["u_C"], float(zC[0])
+def _contact_start(wall, p, sw: float, v: dict, zC, n) -> tuple[np.ndarray, float, float]:
+    """The state (u, theta, P) just past C on the contact, from the rod's state and force at C, the
+    contact's length and the wall's reaction R_C at C: the shear jumps from its free value to
+    -kappa_w'(C), so R_C = sw (-kappa_w'(C) - Q(C-)), and P loses the friction mu R_C."""
+    u_C, thC = v["u_C"], float(zC[0])
     gC = wall.geometry(np.array([u_C]), p)
     P_L = -float(n @ _t(thC))
     Q_L = -float(n @ _nr(thC))
-    R_C = sw * (-float(gC.dkappa[0]) - Q_L)  # the shear jumps to -kappa_w'(C)
-    P_CR = P_L - mu * R_C
-    length = v["s_D"] - v["s_C"]
-    z0 = np.array([u_C, thC, P_CR])
+    R_C = sw * (-float(gC.dkappa[0]) - Q_L)
+    return np.array([u_C, thC, P_L - v["mu"] * R_C]), v["s_D"] - v["s_C"], R_C
+
+
+def _line_contact_fast(channel, wall, sw, v, zC, n) -> dict:
+    """The contact segment C-D integrated along the wall from the node state at C: the force beyond
+    D, the integrated end (u_D, theta_D), the rod state at D and the normal load along C-D."""
+    p, mu = channel.p, v["mu"]
+    z0, length, R_C = _contact_start(wall, p, sw, v, zC, n)
     # a contact of negative length is the analytic continuation the event search needs just past
     # line -> point (inadmissible, reported by the contact_length margin): integrated backwards
     if length != 0:

@@ -47,7 +47,7 @@ import elastica_nlp
 from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid, solve_equilibrium
 from elastica_nlp.equilibrium import PROFILE
 from elastica_nlp.io import write_csv, write_json
-from elastica_nlp.shooting import VALUE_KEYS, shoot
+from elastica_nlp.shooting import VALUE_KEYS, shoot_like
 from elastica_nlp.stepper import SOLVE_COUNTS
 
 CHANNEL = CircularChannel.from_degrees(150.0, 0.8)
@@ -66,20 +66,7 @@ def _ratio(a: float | None, b: float | None) -> float | None:
 def _shoot_from(prev, r):
     """The shooting baseline for state ``r``, started from the values of ``prev``."""
     guess = {k: prev.values[k] for k in VALUE_KEYS if math.isfinite(prev.values.get(k, math.nan))}
-    contact = r.pattern.contact.value
-    return shoot(
-        r.channel,
-        r.friction,
-        contact=contact,
-        wall=r.pattern.wall,
-        wall_mode=None if contact == "none" else r.wall_mode.value,
-        clamp_mode=r.clamp_mode.value,
-        control=r.control.value,
-        value=r.value,
-        slip_ref=r.reference.slip,
-        dl_B_ref=r.reference.dl_B,
-        guess=guess,
-    )
+    return shoot_like(r, guess)
 
 
 def _profiled(fn: Callable[[], object]) -> tuple[object, float, dict, dict]:

@@ -75,21 +75,6 @@ def shoot_like():
     """``shoot_like(result, guess)``: re-solve an NLP :class:`StepResult` with the independent
     shooting baseline, with the same contact, wall, friction modes, control, input value and
     references (``result.reference``) as the NLP solve; ``guess`` is a dict of starting values."""
-    from elastica_nlp.shooting import shoot
-
-    def run(r, guess: dict[str, float]):
-        return shoot(
-            r.channel,
-            r.friction,
-            contact=r.pattern.contact.value,
-            wall=None if r.pattern.wall is None else r.pattern.wall.value,
-            wall_mode=None if r.wall_mode is None else r.wall_mode.value,
-            clamp_mode=r.clamp_mode.value,
-            control=r.control.value,
-            value=r.value,
-            slip_ref=r.reference.slip,
-            dl_B_ref=r.reference.dl_B,
-            guess=guess,
-        )
+    from elastica_nlp.shooting import shoot_like as run
 
     return run

@@ -17,7 +17,7 @@ import pytest
 
 from elastica_nlp import CircularChannel, Friction, load_unload, max_insertion, sinusoid
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.shooting import VALUE_KEYS, WALL_KEYS, shoot
+from elastica_nlp.shooting import VALUE_KEYS, WALL_KEYS, shoot_like
 
 TOL = 1e-6  # NLP against shooting, relative above 1 (the verification tolerance)
 FR = Friction(0.5, 1.0)
@@ -43,19 +43,7 @@ def _shoot_like(r):
     }
     if r.pattern.contact.value == "line":
         start["L_CD"] = r.values["L_CD"]
-    return shoot(
-        r.channel,
-        r.friction,
-        contact=r.pattern.contact.value,
-        wall=None if r.pattern.wall is None else r.pattern.wall.value,
-        wall_mode=None if r.wall_mode is None else r.wall_mode.value,
-        clamp_mode=r.clamp_mode.value,
-        control=r.control.value,
-        value=r.value,
-        slip_ref=r.reference.slip,
-        dl_B_ref=r.reference.dl_B,
-        guess={k: v for k, v in start.items() if k in VALUE_KEYS + WALL_KEYS},
-    )
+    return shoot_like(r, {k: v for k, v in start.items() if k in VALUE_KEYS + WALL_KEYS})
 
 
 def _key(r) -> tuple:

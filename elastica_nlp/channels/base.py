@@ -61,6 +61,18 @@ class ClampPose(NamedTuple):
     theta: float
 
 
+def parabola_vertex(s: np.ndarray, d: np.ndarray, k: int) -> float:
+    """s at the vertex of the parabola through the samples k-1, k, k+1 of d(s) (uniform s); s[k] at
+    an end or where the three are collinear."""
+    s_c = float(s[k])
+    if 0 < k < len(s) - 1:
+        s3, d3 = s[k - 1 : k + 2], d[k - 1 : k + 2]
+        den = d3[0] - 2 * d3[1] + d3[2]
+        if den != 0:
+            s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
+    return s_c
+
+
 class Channel(ABC):
     """A planar channel for the elastica: walls, clamps, reference state (see the module docstring)."""
 
@@ -275,14 +287,7 @@ class Channel(ABC):
         """Arc length where a rod on its fine grid ``sh`` (a Shape) comes closest to ``side``,
         refined by a parabola through the neighbouring samples."""
         d = np.asarray(self.clearance(sh.x, sh.y, side))
-        k = int(np.argmin(d))
-        s_c = float(sh.s[k])
-        if 0 < k < len(sh.s) - 1:
-            s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
-            den = d3[0] - 2 * d3[1] + d3[2]
-            if den != 0:
-                s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
-        return s_c
+        return parabola_vertex(sh.s, d, int(np.argmin(d)))
 
     def _tree(self, side: Wall):
         return self._screen(side)[:2]

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .._validate import check_range as _check_range
-from .base import Channel, ChannelError, ClampPose, register
+from .base import Channel, ChannelError, ClampPose, parabola_vertex, register
 from .walls import ArcWall, Wall
 
 __all__ = ["CircularChannel", "PSI_RANGE_REASON"]
@@ -213,13 +213,7 @@ class CircularChannel(Channel):
         ox, oy = self.centre
         d = np.hypot(sh.x - ox, sh.y - oy)
         k = int(np.argmax(d)) if Wall(side) is Wall.OUTER else int(np.argmin(d))
-        s_c = float(sh.s[k])
-        if 0 < k < len(sh.s) - 1:
-            s3, d3 = sh.s[k - 1 : k + 2], d[k - 1 : k + 2]
-            den = d3[0] - 2 * d3[1] + d3[2]
-            if den != 0:
-                s_c = float(s3[1] + 0.5 * (s3[1] - s3[0]) * (d3[0] - d3[2]) / den)
-        return s_c
+        return parabola_vertex(sh.s, d, k)
 
     def check(self) -> None:
         """The circle is valid by construction (psi and eta checked in ``__post_init__``)."""

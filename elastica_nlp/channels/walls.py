@@ -27,6 +27,8 @@ from enum import Enum
 import casadi as ca
 import numpy as np
 
+from .._rk4 import rk4
+
 __all__ = [
     "Wall",
     "WallGeometry",
@@ -318,15 +320,7 @@ class CurveWall(WallCurve):
             load = W["ddkappa"] + zz[2] * W["kappa"]
             return ca.vertcat(1 / W["speed"], W["kappa"], mu * sw * load + W["kappa"] * W["dkappa"])
 
-        y = z
-        dt = h / substeps
-        for _ in range(substeps):
-            k1 = f(y)
-            k2 = f(y + dt / 2 * k1)
-            k3 = f(y + dt / 2 * k2)
-            k4 = f(y + dt * k3)
-            y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return ca.Function("rk4_contact", [z, p, mu, sw, h], [y])
+        return ca.Function("rk4_contact", [z, p, mu, sw, h], [rk4(f, z, h, substeps)])
 
     def seed_line(self, v: dict, shape, channel) -> dict:
         v = dict(v)
