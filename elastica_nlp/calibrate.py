@@ -771,6 +771,7 @@ def plot_calibration(cal: Calibration, out_png: str | os.PathLike) -> FsPath:
 
     from .plotting import save_png
 
+    check_instance("cal", cal, Calibration, "from calibrate")
     m = cal.measurements
     qs = m.outputs
     fig = Figure(figsize=(10.0, 3.4 * len(qs)))

@@ -80,6 +80,7 @@ class Guess:
 
 def arc_guess(channel: Channel) -> Guess:
     """The channel's reference state (the force-free arc through A and B) as a guess."""
+    check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
     m0 = channel.m0
     vals = {"M_A": m0, "Q_A": 0.0, "F_A": 0.0, "dl_A": 0.0, "dl_B": 0.0, "s_B": channel.s_b0}
     return Guess(vals, channel.reference_shape)

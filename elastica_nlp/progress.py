@@ -116,6 +116,8 @@ class Progress:
     ) -> None:
         if not isinstance(desc, str):
             raise TypeError(f"desc must be a str, got {describe(desc)}")
+        if not isinstance(unit, str):
+            raise TypeError(f"unit must be a str (what the bar counts, e.g. 'step'), got {describe(unit)}")
         if mode == "auto":
             mode = resolve_mode(stream=stream)
         if mode not in MODES:

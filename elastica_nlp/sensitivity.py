@@ -42,6 +42,8 @@ import casadi as ca
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ._validate import check_instance
+from .channels import Channel
 from .equilibrium import StepResult, _bounds
 from .newton import square_system
 from .nlp import OUTPUTS, EquilibriumProblem, get_problem
@@ -106,6 +108,7 @@ class SensitivityError(RuntimeError):
 
 def available_parameters(channel) -> tuple[str, ...]:
     """The parameter names derivatives can be taken with respect to on ``channel``."""
+    check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
     own = tuple(n for n in ("psi", "psi_deg", "eta", "aspect") if _P_ENTRY[n][0] in channel.parameter_names)
     return ("mu_wall", "mu_clamp") + own
 
@@ -795,6 +798,8 @@ def sensitivity_columns(
     dict
         Column name -> value (None where not applicable), keys as :func:`sensitivity_column_names`.
     """
+    if not isinstance(m, MaxInsertion):
+        raise TypeError(f"m must be a MaxInsertion (from max_insertion), got {type(m).__name__}")
     if errors not in ("raise", "none"):
         raise ValueError(f"errors must be 'raise' or 'none', got {errors!r}")
     cols = sensitivity_column_names(parameters)

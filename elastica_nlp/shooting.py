@@ -679,7 +679,9 @@ def shoot_like(result, guess: dict[str, float] | None = None) -> ShootingSolutio
     """The equilibrium of an NLP :class:`~elastica_nlp.equilibrium.StepResult` solved again by
     shooting: the same channel, friction, contact, wall, friction modes, control, input value and
     references (``result.reference``), started from ``guess`` (a dict of starting values)."""
-    r = result
+    from elastica_nlp.equilibrium import StepResult  # the NLP's module imports this baseline's users
+
+    r = check_instance("result", result, StepResult, "an equilibrium from solve_equilibrium or a path")
     return shoot(
         r.channel,
         r.friction,

@@ -268,6 +268,7 @@ class Stepper:
         re-solved at the state's own Delta_l_A or F_A, warm-started from it, and verified.
         The finer of the two discretisations is kept.
         """
+        check_instance("state", state, StepperState, "from Stepper.init, Stepper.resume or a previous step")
         r = state.result
         if r.control is self.control:
             return state
@@ -285,6 +286,7 @@ class Stepper:
     def on_branch(self, state: StepperState, u: float) -> StepResult:
         """The verified equilibrium at input ``u`` on the branch of ``state`` (same pattern and
         friction modes, no transition handling); :class:`StepperError` if there is none nearby."""
+        check_instance("state", state, StepperState, "from Stepper.init, Stepper.resume or a previous step")
         u = check_finite("input", u)
         self._solves = 0
         try:

@@ -703,12 +703,13 @@ def _si(row: dict, units: PhysicalSetup, run: SweepRun) -> dict:
 def sweep_max_insertion(
     cases: Sequence[dict],
     *,
-    workers: int = 1,
+    workers: int | None = 1,
     out: str | os.PathLike | None = None,
     progress: Callable[[str], None] | None = None,
     resume: bool = False,
 ) -> list[dict]:
-    """Delta_l_max for every case: :func:`sweep` with ``run="max-insertion"``, serial by default.
+    """Delta_l_max for every case: :func:`sweep` with ``run="max-insertion"``, serial by default
+    (``workers=None``: all cores, as in :func:`sweep`).
 
     Kept for the scripts written before :func:`sweep`; the rows and the sweep file are
     :func:`sweep`'s (keys psi_deg, eta, mu_wall, mu_clamp, direction, status, dl_max, F_max,

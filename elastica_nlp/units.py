@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from elastica_nlp._validate import check_finite, check_positive
+from elastica_nlp._validate import check_finite, check_positive, describe
 from elastica_nlp.inputs import CircularChannel
 from elastica_nlp.io import write_csv
 
@@ -221,6 +221,10 @@ class PhysicalSetup:
             ``{"dl_max_mm": 17.4, "F_max_N": 0.285}``: the name with the unit as suffix, in the
             order of ``values``. Only r_o and EI enter (eq. (4)-(5)).
         """
+        if not isinstance(values, Mapping):
+            raise TypeError(
+                f"values must be a mapping of names to dimensionless values, got {describe(values)}"
+            )
         convert = {
             "mm": self.length_to_mm,
             "N": self.force_to_newton,

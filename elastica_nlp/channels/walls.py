@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .._rk4 import rk4
+from .._validate import check_finite, describe
 
 __all__ = [
     "Wall",
@@ -74,6 +75,16 @@ class WallGeometry:
     @property
     def point(self) -> np.ndarray:
         return np.stack([self.x, self.y])
+
+
+def _u_range(name: str, value: object) -> tuple[float, float]:
+    """A wall's parameter interval: two finite, increasing numbers."""
+    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise TypeError(f"{name} must be a pair (u_start, u_end) of numbers, got {describe(value)}")
+    lo, hi = (check_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if not lo < hi:
+        raise ValueError(f"{name} must be increasing, got {value!r}")
+    return lo, hi
 
 
 def side_normal(g: WallGeometry, side: Wall) -> np.ndarray:
@@ -175,9 +186,7 @@ class CurveWall(WallCurve):
         arc_origin: float | None = None,
     ) -> None:
         self.side = Wall(side)
-        self.u_range = (float(u_range[0]), float(u_range[1]))
-        if not self.u_range[0] < self.u_range[1]:
-            raise ValueError(f"a wall's u_range must be increasing, got {u_range!r}")
+        self.u_range = _u_range(f"the {self.side.value} wall's u_range", u_range)
         self.arc_origin = self.u_range[0] if arc_origin is None else float(arc_origin)
         self.n_params = int(n_params)
         u = ca.SX.sym("u")
