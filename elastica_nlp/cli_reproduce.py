@@ -16,7 +16,7 @@ from ._validate import check_count
 from .io import clean
 from .paper import format_table
 from .progress import progress_bar
-from .reproduce import ReproduceSettings, default_workers, reproduce
+from .reproduce import JOURNAL, ReproduceSettings, default_workers, reproduce
 
 __all__ = ["add_parser"]
 
@@ -69,6 +69,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help=f"coarse run (a few mu_B values, force steps of {_QUICK.dF:g} in Figs 5-6, threshold "
         f"amplitude to {_QUICK.threshold_tol:g}): the same checks, drawn coarser",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help=f"take the jobs a stopped run (same settings) finished from DIR/{JOURNAL} and run the rest",
+    )
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     _add_numerics(p, "finished job")
     p.set_defaults(func=_cmd_reproduce)
@@ -91,7 +96,9 @@ def _cmd_reproduce(args: argparse.Namespace, mode: str) -> int:
     _prepare_out(args.out)
     # reproduce() sets the bar's total to its number of jobs and advances it per finished job
     with progress_bar("reproduce", unit="job", mode=mode) as progress:
-        run = reproduce(args.out, settings=settings, workers=args.workers, progress=progress)
+        run = reproduce(
+            args.out, settings=settings, workers=args.workers, progress=progress, resume=args.resume
+        )
     if args.json:
         print(json.dumps(clean({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok}), indent=2))
     else:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 import os
+import pickle
+import struct
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
@@ -23,7 +25,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path as FsPath
 from typing import Any
 
-from ._validate import check_count, check_finite, check_optional
+from ._validate import check_bool, check_count, check_finite, check_optional
+from ._version import __version__
 from .inputs import CircularChannel, Discretisation, Friction
 from .io import write_csv, write_json
 from .paper import (
@@ -336,32 +339,118 @@ def _jobs(s: ReproduceSettings) -> list[_Job]:
     return sorted(jobs, key=lambda j: -j.cost)  # stable: equal costs keep their order
 
 
+#: the finished jobs of a run, kept in its output folder until the run completes (``--resume``)
+JOURNAL = "reproduce_jobs.pickle"
+_JOURNAL_FORMAT = "elastica_nlp reproduce job journal 1"
+_LENGTH = struct.Struct("<Q")
+
+
+class _Journal:
+    """The finished jobs of one run: a header (format, library version, settings), then one record
+    (key, result, seconds) per job, each length-prefixed, written with one ``write`` and flushed to
+    disk before the job is reported. A record cut short by a stop (kill -9) is dropped on reading:
+    that job runs again. The records are pickles of the library's own result objects (the objects
+    the worker processes send back), so a journal is read only by the same library version."""
+
+    def __init__(self, path: FsPath, settings: ReproduceSettings) -> None:
+        self.path = path
+        self.header = {"format": _JOURNAL_FORMAT, "version": __version__, "settings": settings.to_dict()}
+        self._fh: Any = None
+
+    def read(self, keys: set[tuple]) -> dict[tuple, tuple[Any, tuple[float, float]]]:
+        """The jobs already done (only those of ``keys``); ValueError for another run's journal."""
+        done: dict[tuple, tuple[Any, tuple[float, float]]] = {}
+        records = self._records()
+        head = next(records, None)
+        if not isinstance(head, dict) or head.get("format") != _JOURNAL_FORMAT:
+            raise ValueError(f"{self.path} is not a reproduce job journal: cannot resume from it")
+        for k in ("version", "settings"):
+            if head.get(k) != self.header[k]:
+                raise ValueError(
+                    f"{self.path} belongs to a run with {k} {head.get(k)!r}, this one has "
+                    f"{self.header[k]!r}: cannot resume it (run without --resume to start again)"
+                )
+        for rec in records:
+            key, result, dt = rec
+            if key in keys:
+                done[key] = (result, dt)
+        return done
+
+    def _records(self):
+        data = self.path.read_bytes()
+        at = 0
+        while at + _LENGTH.size <= len(data):
+            (n,) = _LENGTH.unpack_from(data, at)
+            if at + _LENGTH.size + n > len(data):
+                return  # cut short by a stop
+            try:
+                yield pickle.loads(data[at + _LENGTH.size : at + _LENGTH.size + n])
+            except Exception as exc:  # noqa: BLE001 - any damage: the file is not a journal
+                raise ValueError(f"{self.path} is damaged at byte {at}: {exc}") from None
+            at += _LENGTH.size + n
+
+    def open(self, *, keep: bool) -> None:
+        """Start the file (``keep``: append to the records already read)."""
+        self._fh = open(self.path, "ab" if keep else "wb")  # noqa: SIM115 - closed by close()
+        if not keep:
+            self._write(self.header)
+
+    def _write(self, obj: Any) -> None:
+        payload = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        self._fh.write(_LENGTH.pack(len(payload)) + payload)
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def record(self, key: tuple, result: Any, dt: tuple[float, float]) -> None:
+        self._write((key, result, dt))
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
 def _compute(
-    jobs: list[_Job], workers: int, progress: Callable[[str], None] | Progress | None
+    jobs: list[_Job],
+    workers: int,
+    progress: Callable[[str], None] | Progress | None,
+    *,
+    done_before: dict | None = None,
+    journal: _Journal | None = None,
 ) -> tuple[dict, dict]:
     """Run the jobs; results and (wall, CPU) seconds by key. The first failing job's exception is raised.
 
     ``progress`` gets a line ``[k/n] label (seconds)`` per finished job; a
-    :class:`~elastica_nlp.progress.Progress` is also advanced by one.
+    :class:`~elastica_nlp.progress.Progress` is also advanced by one. ``done_before`` holds
+    (result, seconds) of jobs of a stopped run, which are not run again; ``journal`` records every
+    job that finishes, before it is reported (a Ctrl-C is raised by the report).
     """
     results: dict[tuple, Any] = {}
     seconds: dict[tuple, tuple[float, float]] = {}
     labels = {j.key: j.label for j in jobs}
     report = as_progress(progress)
+    for key, (result, dt) in (done_before or {}).items():
+        results[key], seconds[key] = result, dt
+    if results and report is not None:
+        report(f"resumed: {len(results)} of {len(jobs)} jobs done before")
+        report.advance(len(results))
+    todo = [j for j in jobs if j.key not in results]
 
     def done(key: tuple, result: Any, dt: tuple[float, float]) -> None:
         results[key], seconds[key] = result, dt
+        if journal is not None:
+            journal.record(key, result, dt)
         if report is not None:
             line = f"[{len(results)}/{len(jobs)}] {labels[key]} ({dt[0]:.1f} s)"
             report(line)
             report.advance(state=line)
 
-    if workers == 1:
-        for j in jobs:
+    if workers == 1 or not todo:
+        for j in todo:
             done(*_run_job(j))
         return results, seconds
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = {pool.submit(_run_job, j) for j in jobs}
+        pending = {pool.submit(_run_job, j) for j in todo}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
@@ -388,6 +477,7 @@ def reproduce(
     settings: ReproduceSettings | None = None,
     workers: int | None = None,
     progress: Callable[[str], None] | Progress | None = None,
+    resume: bool = False,
 ) -> ReproduceRun:
     """Reproduce Figs 5, 6, 7, 9, 10 and 11 of Liu & Chen (2012) and tabulate every printed value.
 
@@ -406,6 +496,13 @@ def reproduce(
     progress : callable or Progress, optional
         Called with one line of text per finished job (and one before the first); a
         :class:`~elastica_nlp.progress.Progress` also counts the jobs on its bar.
+    resume : bool
+        Every job is kept in ``out/reproduce_jobs.pickle`` as it finishes; the file is removed
+        when the run completes or a job fails. ``resume=True`` takes the jobs of a stopped run
+        (Ctrl-C, kill) from there (same library version and settings, else ``ValueError``) and runs
+        the others; the files are the same as those of an uninterrupted run. Without it, a stopped
+        run's journal in ``out`` is a ``ValueError`` (its work is not thrown away). The journal
+        holds pickles: resume only a folder your own runs wrote.
 
     Returns
     -------
@@ -424,14 +521,30 @@ def reproduce(
     t_start = time.perf_counter()
     settings = check_optional("settings", settings, ReproduceSettings) or ReproduceSettings()
     workers = default_workers() if workers is None else check_count("workers", workers, 1)
+    resume = check_bool("resume", resume)
     out = FsPath(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = _jobs(settings)
+    journal = _Journal(out / JOURNAL, settings)
+    if journal.path.exists() and not resume:
+        raise ValueError(
+            f"{journal.path} holds the finished jobs of a stopped run: resume it (--resume, resume=True) "
+            "or delete that file to start again"
+        )
+    done_before = journal.read({j.key for j in jobs}) if resume and journal.path.exists() else {}
     report = as_progress(progress)
     if report is not None:
         report.set_total(len(jobs))
         report(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
-    results, seconds = _compute(jobs, workers, report)
+    journal.open(keep=bool(resume and journal.path.exists()))
+    try:
+        results, seconds = _compute(jobs, workers, report, done_before=done_before, journal=journal)
+    except Exception:  # a job that fails would fail again: nothing worth resuming (Ctrl-C keeps it)
+        journal.close()
+        journal.path.unlink()
+        raise
+    finally:
+        journal.close()
     results = {k: results[k] for k in sorted(results)}  # not in the order the jobs finished
     t_computed = time.perf_counter()
 
@@ -494,6 +607,7 @@ def reproduce(
         rows=rows, files=files, settings=settings, workers=workers, jobs=len(jobs), study=study
     )
     files += write_report(out, run, study)
+    journal.path.unlink()  # every file is written: nothing left to resume
     t_end = time.perf_counter()
     groups = {
         "cycle": "Figs 5-6 cycles",

@@ -334,3 +334,107 @@ def test_serial_and_parallel_runs_write_the_same_bytes(quick_run, tmp_path) -> N
         "Section 6: Delta_l_max^(C) grows with mu_B (every curve)",
         "Figs 9-11: Delta_l_max^(C) within [psi(1-eta)/4, psi(1-eta)/2]",
     } <= failed
+
+
+# -- stopped runs: the job journal (issue 7, item 3) -----------------------------------------------
+def _journal_records(path) -> int:
+    """Complete records in a job journal (header included)."""
+    import struct
+
+    data, at, n = path.read_bytes(), 0, 0
+    while at + 8 <= len(data):
+        (size,) = struct.unpack_from("<Q", data, at)
+        if at + 8 + size > len(data):
+            break
+        at, n = at + 8 + size, n + 1
+    return n
+
+
+def test_journal_keeps_finished_jobs_and_checks_whose_they_are(tmp_path) -> None:
+    from elastica_nlp.reproduce import _compute, _Job, _Journal
+
+    jobs = [_Job(("sq", i), _square, {"x": float(i)}, 1.0, f"square {i}") for i in range(4)]
+    keys = {j.key for j in jobs}
+    j = _Journal(tmp_path / "jobs.pickle", ReproduceSettings.quick())
+    j.open(keep=False)
+    _compute(jobs[:3], 1, None, journal=j)
+    j.close()
+    assert _journal_records(j.path) == 4
+    done = j.read(keys)
+    assert {k: v[0] for k, v in done.items()} == {("sq", i): float(i * i) for i in range(3)}
+    # a record cut short by kill -9 is dropped: that job runs again
+    whole = j.path.read_bytes()
+    j.path.write_bytes(whole[:-5])
+    assert set(j.read(keys)) == {("sq", 0), ("sq", 1)}
+    # the jobs done before are not run again; the rest are, and are recorded
+    calls: list[str] = []
+    j.path.write_bytes(whole)
+    j.open(keep=True)
+    results, _ = _compute(jobs, 1, calls.append, done_before=j.read(keys), journal=j)
+    j.close()
+    assert results == {("sq", i): float(i * i) for i in range(4)}
+    assert calls[0] == "resumed: 3 of 4 jobs done before" and calls[1:] == ["[4/4] square 3 (0.0 s)"]
+    assert set(j.read(keys)) == keys
+    # another run's journal, or no journal at all, is refused with the reason
+    other = _Journal(j.path, ReproduceSettings.quick(points=5))
+    with pytest.raises(ValueError, match=r"belongs to a run with settings .*'points': 4.*cannot resume it"):
+        other.read(keys)
+    (tmp_path / "junk.pickle").write_bytes(b"\x05\x00\x00\x00\x00\x00\x00\x00hello")
+    with pytest.raises(ValueError, match="junk.pickle is damaged at byte 0"):
+        _Journal(tmp_path / "junk.pickle", ReproduceSettings()).read(keys)
+
+
+def test_a_stopped_runs_journal_is_not_thrown_away(tmp_path) -> None:
+    from elastica_nlp.reproduce import JOURNAL, _Journal
+
+    j = _Journal(tmp_path / JOURNAL, ReproduceSettings.quick())
+    j.open(keep=False)
+    j.close()
+    with pytest.raises(ValueError, match="holds the finished jobs of a stopped run: resume it"):
+        reproduce(tmp_path, settings=ReproduceSettings.quick(), workers=1)
+    with pytest.raises(ValueError, match="belongs to a run with settings"):
+        reproduce(tmp_path, settings=ReproduceSettings(), workers=1, resume=True)
+    assert (tmp_path / JOURNAL).exists()
+
+
+@pytest.mark.slow
+def test_killed_reproduce_resumes_to_the_same_files(quick_run, tmp_path) -> None:
+    """kill -9 during a real run: the finished jobs are on disk, --resume runs only the others and
+    writes the same bytes as the uninterrupted run; the journal is gone when the run completes."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from elastica_nlp.reproduce import JOURNAL
+
+    _, want, _ = quick_run
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "elastica_nlp.cli", "reproduce", "--quick", "--out", str(out)]
+    proc = subprocess.Popen([*cmd, "--workers", "1", "-q"], stderr=subprocess.PIPE)
+    journal, t0 = out / JOURNAL, time.monotonic()
+    try:
+        while not (journal.exists() and _journal_records(journal) >= 6):  # header + 5 jobs
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() - t0 < 300, "no job finished"
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    kept = _journal_records(journal) - 1
+    assert kept >= 5
+    again = subprocess.run([*cmd, "-q"], capture_output=True, text=True)
+    assert again.returncode == 2 and "stopped run" in again.stderr
+    resumed = subprocess.run(
+        [*cmd, "--resume", "--verbose", "--workers", "2"], capture_output=True, text=True
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert re.search(rf"^resumed: {kept} of (\d+) jobs done before$", resumed.stderr, re.M), resumed.stderr
+    assert not journal.exists()
+    names = sorted(p.name for p in want.iterdir())
+    assert names == sorted(p.name for p in out.iterdir())
+    assert [n for n in names if (want / n).read_bytes() != (out / n).read_bytes()] == []
