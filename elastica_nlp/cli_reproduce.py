@@ -94,6 +94,7 @@ def _cmd_reproduce(args: argparse.Namespace, mode: str) -> int:
     if args.workers is not None:
         check_count("workers", args.workers, 1)
     _prepare_out(args.out)
+    args._checkpoint, args._finished = args.out / JOURNAL, "jobs"  # named by a Ctrl-C
     # reproduce() sets the bar's total to its number of jobs and advances it per finished job
     with progress_bar("reproduce", unit="job", mode=mode) as progress:
         run = reproduce(

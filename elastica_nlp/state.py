@@ -58,6 +58,12 @@ _FIELDS = (
     "format", "package_version", "inputs", "pattern", "wall", "wall_mode", "clamp_mode", "value",
     "reference", "values", "status", "solves", "x", "lam_x", "lam_g",
 )  # fmt: skip
+
+
+def _a(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 _INPUT_FIELDS = ("channel", "friction", "control", "discretisation")
 
 
@@ -182,6 +188,12 @@ def result_from_state(
     for key, here in (("channel", channel.identity()), ("friction", friction.to_dict())):
         if inputs[key] != here:
             saved = inputs[key] if isinstance(inputs[key], dict) else {"value": inputs[key]}
+            if key == "channel" and saved.get("kind") != here.get("kind"):
+                there, mine = str(saved.get("kind")), str(here.get("kind"))
+                raise ValueError(
+                    f"state belongs to another channel: {_a(there)} {there} channel in the state "
+                    f"({saved.get('description', saved)}), {_a(mine)} {mine} one here"
+                )
             raise ValueError(f"state belongs to another {key}: {describe_diff('state', saved, here)}")
     saved_control = check_enum("state control", inputs["control"], Control)
     if control is not None and saved_control is not control:

@@ -101,7 +101,7 @@ def _edit(saved, path, value):
         (("package_version",), "0.0.1", r"written by elastica_nlp '0\.0\.1'"),
         (("pattern",), "dot", r"state pattern must be one of"),
         (("clamp_mode",), "slip+", r"does not verify as an equilibrium"),
-        (("inputs", "channel"), {"kind": "ellipse", "psi": 1.0}, r"another channel: eta"),
+        (("inputs", "channel"), {"kind": "ellipse", "psi": 1.0}, r"another channel: an ellipse channel in the state .*, a circular one here"),
     ],
 )
 def test_resume_refuses_a_damaged_state(saved, path, value, match):
@@ -127,3 +127,27 @@ def test_resume_accepts_a_refined_grid(saved):
     assert st.disc == Discretisation(64) and state.result.success
     with pytest.raises(ValueError, match="grid"):
         Stepper(CH, FR, control="force", discretisation=Discretisation(8)).resume(fine)  # 64 > 4 x 8
+
+
+def test_a_state_of_another_channel_shape_is_refused():
+    """The channel is recorded by kind and parameters: an ellipse's state is not the circle's, nor
+    that of an ellipse of another aspect ratio, and it resumes on its own channel."""
+    from elastica_nlp.channels import EllipticChannel
+
+    ell = EllipticChannel(150.0, 0.8, 1.1)
+    st = Stepper(ell, FR, control="force")
+    s = json.loads(json.dumps(st.step(st.init(0.0), 0.1).state.to_dict()))
+    assert s["inputs"]["channel"] == ell.identity()
+    assert s["inputs"]["channel"]["description"] == {
+        "kind": "elliptic",
+        "psi_deg": 150.0,
+        "eta": 0.8,
+        "aspect": 1.1,
+    }
+    with pytest.raises(
+        ValueError, match=r"another channel: an elliptic channel in the state .*, a circular one here"
+    ):
+        Stepper(CH, FR, control="force").resume(copy.deepcopy(s))
+    with pytest.raises(ValueError, match=r"another channel: .*1\.1"):
+        Stepper(EllipticChannel(150.0, 0.8, 1.2), FR, control="force").resume(copy.deepcopy(s))
+    assert Stepper(ell, FR, control="force").resume(copy.deepcopy(s)).result.success
