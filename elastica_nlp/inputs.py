@@ -27,8 +27,8 @@ __all__ = [
 #: paper's forces and the error falls like (nodes * substeps)^-4: at 128 nodes it is ~3e-12 and
 #: from ~256 on the verification sees only round-off (~1e-10), while one cold solve of a point
 #: contact takes ~20 s at 512 nodes and ~50 s at 1024 (measured on one core). 512 leaves room
-#: for the stepper's refinement under large forces (it refines up to 4 x the requested nodes,
-#: never beyond this bound).
+#: for the stepper's refinement under large forces (4 x the requested nodes, then 4 x the
+#: substeps, then nodes up to this bound).
 MAX_NODES = 512
 #: Largest RK4 steps per shooting interval: 32 x 32 is already ~1e-13 accurate; the symbolic
 #: interval grows linearly with substeps (one cold solve ~20 s at 32 x 64).

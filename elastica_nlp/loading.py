@@ -205,7 +205,11 @@ def _displacement_stepper(st: Stepper) -> Stepper:
         max_halvings=st.max_halvings,
         max_events_per_step=st.max_events,
     )
-    d.max_nodes, d.max_substeps = st.max_nodes, st.max_substeps
+    d.nodes_before_substeps, d.max_nodes, d.max_substeps = (
+        st.nodes_before_substeps,
+        st.max_nodes,
+        st.max_substeps,
+    )
     return d
 
 

@@ -127,8 +127,9 @@ class Stepper:
     control : {'force', 'displacement'}
         The input is F_A [EI/r_o^2] or Delta_l_A [r_o].
     discretisation : Discretisation, optional
-        The grid to start on (default 32 x 4); refined (nodes doubled, up to four times, at
-        most :data:`~elastica_nlp.inputs.MAX_NODES`) where the verification asks for it.
+        The grid to start on (default 32 x 4); refined where the verification asks for it: the
+        nodes doubled up to four times the requested ones, then the RK4 substeps up to four times,
+        then the nodes again up to :data:`~elastica_nlp.inputs.MAX_NODES`.
     options : SolverOptions, optional
         Ipopt and verification settings.
     event_xtol : float
@@ -186,10 +187,13 @@ class Stepper:
         #: bound on the NLP solves one call of :meth:`step` may spend (retries, event location)
         self.max_solves_per_step = 400
         self._solves = 0
-        #: the grid is refined at most to four times the requested nodes (and never past MAX_NODES)
-        self.max_nodes = min(4 * self.disc.nodes, MAX_NODES)
-        #: then the RK4 substeps per interval are refined, up to four times the requested ones
+        #: the grid is refined first to four times the requested nodes,
+        self.nodes_before_substeps = min(4 * self.disc.nodes, MAX_NODES)
+        #: then the RK4 substeps per interval, up to four times the requested ones,
         self.max_substeps = min(4 * self.disc.substeps, MAX_SUBSTEPS)
+        #: then the nodes again, up to MAX_NODES (the boundary layers of width |F_A|^(-1/2) under
+        #: very large tension: 128 x 16 reaches |F_A| ~ 1.2e4, 512 x 16 about 1e5)
+        self.max_nodes = max(self.disc.nodes, MAX_NODES)
         self.probe = 1e-6
         #: solves without the Ipopt fallback (the cheap first pass of a trial step)
         self._newton_only = False
@@ -249,14 +253,17 @@ class Stepper:
             return k0 <= k <= kmax and k % k0 == 0 and ((k // k0) & (k // k0 - 1)) == 0
 
         n0, s0 = self.requested_disc.nodes, self.requested_disc.substeps
+        n1 = self.nodes_before_substeps
         ok = reached(disc.nodes, n0, self.max_nodes) and reached(disc.substeps, s0, self.max_substeps)
         if ok and disc.substeps != s0:
-            ok = disc.nodes == self.max_nodes  # the substeps are refined only at the finest intervals
+            ok = disc.nodes >= n1  # the substeps are refined only from n1 intervals on,
+        if ok and disc.nodes > n1:
+            ok = disc.substeps == self.max_substeps  # and the nodes beyond n1 only at the finest substeps
         if not ok:
             raise ValueError(
                 f"state was computed on a {disc.nodes} x {disc.substeps} grid, which this stepper "
-                f"({n0} x {s0}, refined up to {self.max_nodes} nodes, then {self.max_substeps} substeps) "
-                "does not reach: use the discretisation of the run that saved it"
+                f"({n0} x {s0}, refined up to {n1} nodes, then {self.max_substeps} substeps, then "
+                f"{self.max_nodes} nodes) does not reach: use the discretisation of the run that saved it"
             )
         self.disc = disc
 
@@ -352,10 +359,12 @@ class Stepper:
         """The next finer grid: twice the intervals up to ``max_nodes``, then twice the RK4
         substeps up to ``max_substeps`` (the boundary layers of width |F_A|^(-1/2) under large
         tension need a finer integrator, not more unknowns), or None."""
-        if self.disc.nodes < self.max_nodes:
+        if self.disc.nodes < self.nodes_before_substeps:
             return Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
         if self.disc.substeps < self.max_substeps:
             return Discretisation(nodes=self.disc.nodes, substeps=2 * self.disc.substeps)
+        if self.disc.nodes < self.max_nodes:
+            return Discretisation(nodes=min(2 * self.disc.nodes, self.max_nodes), substeps=self.disc.substeps)
         return None
 
     def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:

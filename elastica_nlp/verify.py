@@ -371,6 +371,13 @@ def verify(
         ver.violations.append(f"rod penetrates the outer wall by {-ver.clearance_outer:.3g}")
     if ver.clearance_inner < -tol:
         ver.violations.append(f"rod penetrates the inner wall by {-ver.clearance_inner:.3g}")
+    # The channel, and the model, end at the clamps: the rod stays in front of both.
+    for name, behind in _behind_clamps(sh, channel):
+        if behind > tol:
+            ver.violations.append(
+                f"rod leaves the channel behind clamp {name} by {behind:.3g} (the model ends at the "
+                "clamps: a rod bulging out of the channel's end is not modelled)"
+            )
     for name, val in r.items():
         if not math.isfinite(val) or val > tol:
             ver.problems.append(f"residual {name} = {val:.3g} exceeds {tol:g}")
@@ -528,6 +535,17 @@ def _line_contact_fast(channel, wall, sw, v, zC, n) -> dict:
         "states": np.stack([zz[1], g.x, g.y, g.kappa]),
         "length": length,
     }
+
+
+def _behind_clamps(sh: Shape, channel: Channel) -> tuple[tuple[str, float], tuple[str, float]]:
+    """How far the rod reaches behind each clamp (>= 0; 0 when it stays in front of both): the
+    largest distance of a point of ``sh`` behind the line through A across its direction of travel,
+    and behind the line through B. The channel's walls end there (on the circle the lines are the
+    radii through A and B)."""
+    a, b = channel.clamp_a, channel.clamp_b
+    da = (sh.x - a.x) * math.cos(a.theta) + (sh.y - a.y) * math.sin(a.theta)
+    db = (b.x - sh.x) * math.cos(b.theta) + (b.y - sh.y) * math.sin(b.theta)
+    return ("A", max(0.0, -float(np.min(da)))), ("B", max(0.0, -float(np.min(db))))
 
 
 def _clearances(ch: _NodeChain, channel: Channel) -> tuple[float, float]:

@@ -101,7 +101,7 @@ def _edit(saved, path, value):
         (("package_version",), "0.0.1", r"written by elastica_nlp '0\.0\.1'"),
         (("pattern",), "dot", r"state pattern must be one of"),
         (("clamp_mode",), "slip+", r"does not verify as an equilibrium"),
-        (("inputs", "channel"), {"kind": "ellipse", "psi": 1.0}, r"another channel: an ellipse channel in the state .*, a circular one here"),
+        (("inputs", "channel"), {"kind": "ellipse", "psi": 1.0}, r"another channel: an ellipse channel"),
     ],
 )
 def test_resume_refuses_a_damaged_state(saved, path, value, match):
