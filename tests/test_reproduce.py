@@ -145,7 +145,7 @@ def _fake_reproduce(monkeypatch, rows: list[Row], seen: dict | None = None) -> N
     """Replace the computation by a run with these rows, reporting one job on ``progress``."""
     import elastica_nlp.cli_reproduce as cr
 
-    def fake(out, *, settings, workers, progress):
+    def fake(out, *, settings, workers, progress, resume=False):
         if seen is not None:
             seen["mode"] = progress.mode
         progress.set_total(1)
