@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from elastica_nlp import (
@@ -256,3 +257,75 @@ def test_retraction_after_an_exit_shorter_than_the_taut_string_has_no_equilibriu
     e = exc.value
     assert e.kind == "no_equilibrium" and "no equilibrium exists" in str(e)
     assert e.state.result["F_A"] > 0 and e.state.result.clamp_mode.value == "stick"
+
+
+# -- the grid's reach (refinement to MAX_NODES), and the rod behind a clamp ------------------------
+def test_refinement_order_and_the_grids_a_resume_accepts():
+    """4 x the nodes, then 4 x the substeps, then the nodes up to MAX_NODES; a resume accepts
+    exactly the grids on that ladder."""
+    from elastica_nlp import Discretisation
+    from elastica_nlp.inputs import MAX_NODES
+
+    st = Stepper(CircularChannel.from_degrees(150.0, 0.8), Friction(0.5, 1.0), control="force")
+    ladder = []
+    while (finer := st._finer()) is not None:
+        ladder.append((finer.nodes, finer.substeps))
+        st.disc = finer
+    assert ladder == [(64, 4), (128, 4), (128, 8), (128, 16), (256, 16), (MAX_NODES, 16)]
+    fresh = Stepper(CircularChannel.from_degrees(150.0, 0.8), Friction(0.5, 1.0), control="force")
+    for n, k in [(32, 4), *ladder]:
+        fresh._adopt_grid(Discretisation(n, k))
+    for n, k in [(256, 4), (256, 8), (64, 8), (128, 32)]:
+        with pytest.raises(ValueError, match="does not reach"):
+            fresh._adopt_grid(Discretisation(n, k))
+
+
+@pytest.mark.slow
+def test_pull_beyond_the_old_grid_reach_is_decided():
+    """mu_B = 1.654 far above cot(alpha) = 0.986: B holds at every force, shown only past
+    |F_A| = 1.2e4, where the 128 x 16 grid stopped (exploration case 2, before: no_convergence)."""
+    m = max_insertion(
+        CircularChannel.from_degrees(95.93771100384261, 0.5408208560047393),
+        Friction(0.42451918914251396, 1.6537042493440761),
+        direction="pull",
+    )
+    assert m.outcome == "holds" and m.dl_max is None
+    assert abs(m.F_max) > 1.2e4 and "cot(alpha)" in m.reason
+    assert all(r.success for r in m.path.results)
+    assert max(r.discretisation.nodes for r in m.path.results) > 128
+
+
+def test_a_rod_behind_a_clamp_is_not_verified():
+    from elastica_nlp.verify import Shape, _behind_clamps
+
+    ch = CircularChannel.from_degrees(133.5, 0.53)
+    s = np.linspace(0.0, ch.s_b0, 201)
+    th, x, y, M = ch.reference_shape(s)
+    inside = Shape(s=s, theta=th, x=x, y=y, M=M)
+    assert [name for name, d in _behind_clamps(inside, ch)] == ["A", "B"]
+    assert max(d for _, d in _behind_clamps(inside, ch)) < 1e-12
+    # a loop behind A: points 0.01 behind the line through A across its direction
+    a = ch.clamp_a
+    bx, by = a.x - 0.01 * math.cos(a.theta), a.y - 0.01 * math.sin(a.theta)
+    loop = Shape(s=s, theta=th, x=np.r_[x[:5], bx, x[6:]], y=np.r_[y[:5], by, y[6:]], M=M)
+    (_, da), (_, db) = _behind_clamps(loop, ch)
+    assert da == pytest.approx(0.01, abs=1e-12) and db < 1e-12
+
+
+@pytest.mark.slow
+def test_after_a_fold_the_branch_ends_where_the_rod_leaves_the_channel():
+    """Exploration case 65: the displacement-controlled branch past the fold pressed the piece A-C
+    into a loop behind clamp A and was returned as verified up to Delta_l_A = 0.98759 (where Ipopt
+    found it infeasible); it now ends at 0.74038, the first step that leaves the channel."""
+    ch = CircularChannel.from_degrees(133.5422941793937, 0.5289308566658384)
+    with pytest.raises(StepperError) as exc:
+        max_insertion(ch, Friction(0.9850832441340993, 1.5767261121951617), direction="push")
+    e = exc.value
+    assert e.kind == "fold" and "rod leaves the channel behind clamp A" in str(e)
+    assert "fold" in [ev.kind for ev in e.events]
+    last = e.results[-1]
+    assert 0.70 < last["dl_A"] < 0.75 and all(r.success for r in e.results)
+    a = ch.clamp_a
+    for r in e.results:  # every returned rod in front of clamp A
+        d = (r.shape.x - a.x) * math.cos(a.theta) + (r.shape.y - a.y) * math.sin(a.theta)
+        assert d.min() > -TOL
