@@ -195,6 +195,12 @@ class Stepper:
         #: very large tension: 128 x 16 reaches |F_A| ~ 1.2e4, 512 x 16 about 1e5)
         self.max_nodes = max(self.disc.nodes, MAX_NODES)
         self.probe = 1e-6
+        #: displacement control: halvings tried past ``max_halvings`` (near the taut-string bound a
+        #: step of the sample spacing / 2^6 can change |F_A| by more than the grid reaches)
+        self.extra_halvings = 16
+        #: the step of the last trial that needed them (None: none in this call of :meth:`step`);
+        #: the next trial then starts at twice it instead of at the target
+        self._h_extra: float | None = None
         #: solves without the Ipopt fallback (the cheap first pass of a trial step)
         self._newton_only = False
         self._phase = "trial"
@@ -510,12 +516,17 @@ class Stepper:
         events: list[Event] = []
         results: list[StepResult] = []
         n_events = 0
+        self._h_extra = None
         while cur.input != target:
             u0 = cur.input
             goal = target
+            if self._h_extra is not None and abs(2 * self._h_extra) < abs(target - u0):
+                goal = u0 + math.copysign(2 * abs(self._h_extra), target - u0)
             for _ in range(self.max_halvings + 1):
                 self._phase = "trial"
                 trial, u1 = self._trial(cur, goal, results, events)
+                if self._h_extra is not None:
+                    self._h_extra = u1 - u0  # the step that worked: the next one tries twice it
                 self._phase = "event"
                 try:
                     found = self._first_event(cur, trial, u0, u1)
@@ -598,6 +609,18 @@ class Stepper:
                     return r, u1
             tried.append(u1)
             u1 = u0 + 0.5 * (u1 - u0)
+        if self.control is Control.DISPLACEMENT:
+            # only where the regular halvings have failed (paths that never get here are unchanged):
+            # shorter steps still, growing again by doubling from the one that succeeds
+            for _ in range(self.extra_halvings):
+                if abs(u1 - u0) < self.event_xtol:
+                    break
+                r = self._branch(cur, u1, cur.result)
+                if r.verification.accurate and r.status in _CONVERGED:
+                    self._h_extra = u1 - u0
+                    return r, u1
+                tried.append(u1)
+                u1 = u0 + 0.5 * (u1 - u0)
         kind = "fold" if self._looks_like_fold(cur, results) else "no_convergence"
         what = (
             "the input passes a limit point (fold / snap-through): no nearby equilibrium on this branch"
