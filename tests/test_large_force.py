@@ -329,3 +329,20 @@ def test_after_a_fold_the_branch_ends_where_the_rod_leaves_the_channel():
     for r in e.results:  # every returned rod in front of clamp A
         d = (r.shape.x - a.x) * math.cos(a.theta) + (r.shape.y - a.y) * math.sin(a.theta)
         assert d.min() > -TOL
+
+
+@pytest.mark.slow
+def test_sinusoid_near_the_taut_string_bound_is_followed():
+    """Exploration case 14 (sinusoid): B slips in at |F_A| = 12885 on the pull stroke; at the
+    reversal the rod sticks in a rolling line contact, and on the way back the first step of
+    the regular ladder (down to the sample spacing / 2^6) changes |F_A| beyond what Ipopt reaches
+    from the warm start (before: Maximum_Iterations_Exceeded). The extra halvings of
+    displacement control take steps short enough, growing again by doubling."""
+    ch = CircularChannel.from_degrees(95.15690134576367, 0.8156714095869908)
+    fr = Friction(0.6471288545276688, 1.9861918789332682)
+    p = sinusoid(ch, fr, amplitude=0.4127431454387603, cycles=1, steps_per_quarter=3)
+    assert all(r.success for r in p.results)
+    assert min(r["F_A"] for r in p.results) < -1.2e4
+    kinds = [e.kind for e in p.events]
+    assert kinds.count("clamp_in") == 1 and kinds.count("clamp_out") >= 1
+    assert p.results[-1].value == pytest.approx(0.0, abs=1e-12)  # the cycle is complete
