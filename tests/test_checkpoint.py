@@ -6,15 +6,13 @@ a few steps, resume it, and compare the files byte for byte."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from processes import cli, lines_in, run_and_stop
 
 from elastica_nlp import CircularChannel, Friction, Stepper, load_unload, max_insertion, sinusoid
 from elastica_nlp.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
@@ -187,33 +185,6 @@ def test_sweep_resume_skips_the_points_on_disk(tmp_path):
 
 
 # -- a real process, killed ------------------------------------------------------------------------
-def _cli(*argv: str) -> list[str]:
-    return [sys.executable, "-m", "elastica_nlp.cli", *argv]
-
-
-def _run_and_stop(cmd: list[str], checkpoint: Path, lines: int, sig: int, timeout: float = 300.0):
-    """Start ``cmd``, wait until ``checkpoint`` has ``lines`` complete lines, send ``sig``."""
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    t0 = time.monotonic()
-    try:
-        while True:
-            if checkpoint.exists() and checkpoint.read_bytes().count(b"\n") >= lines:
-                break
-            if proc.poll() is not None:
-                raise AssertionError(f"the run ended before it could be stopped: {proc.communicate()}")
-            if time.monotonic() - t0 > timeout:
-                raise AssertionError("no checkpoint appeared")
-            time.sleep(0.02)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    return proc.returncode, err.decode()
-
-
 def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
@@ -229,19 +200,19 @@ def _files(folder: Path) -> dict[str, bytes]:
 )
 def test_killed_command_resumes_to_the_same_files(tmp_path, argv, stem):
     out = tmp_path / "out"
-    done = subprocess.run(_cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
+    done = subprocess.run(cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     want = _files(out)
     shutil.rmtree(out)
     ck = out / f"{stem}.checkpoint.jsonl"
-    rc, _ = _run_and_stop(_cli(*argv, "--out", str(out), "-q"), ck, lines=4, sig=signal.SIGKILL)
+    rc, _ = run_and_stop(cli(*argv, "--out", str(out), "-q"), lines_in(ck, 4), signal.SIGKILL)
     assert rc == -signal.SIGKILL
     info = checkpoint_info(ck)
     assert info is not None and not info["complete"] and info["operations"] >= 3
     # without --resume the unfinished run is not thrown away
-    again = subprocess.run(_cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
+    again = subprocess.run(cli(*argv, "--out", str(out), "-q"), capture_output=True, text=True)
     assert again.returncode == 2 and "unfinished run" in again.stderr and "--resume" in again.stderr
-    resumed = subprocess.run(_cli(*argv, "--out", str(out), "--resume"), capture_output=True, text=True)
+    resumed = subprocess.run(cli(*argv, "--out", str(out), "--resume"), capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming the stopped run" in resumed.stderr
     got = _files(out)
@@ -255,12 +226,12 @@ def test_ctrl_c_keeps_the_steps_and_says_how_to_resume(tmp_path):
     out = tmp_path / "out"
     argv = ["cycle", "--dF", "0.5", "--out", str(out)]
     ck = out / "cycle_push.checkpoint.jsonl"
-    rc, err = _run_and_stop(_cli(*argv, "-q"), ck, lines=3, sig=signal.SIGINT)
+    rc, err = run_and_stop(cli(*argv, "-q"), lines_in(ck, 3), signal.SIGINT)
     assert rc == 130
     assert err.strip().splitlines()[-1] == (
         f"elastica-nlp: error: interrupted; the steps finished so far are in {ck}: continue with --resume"
     )
-    assert subprocess.run(_cli(*argv, "-q", "--resume"), capture_output=True).returncode == 0
+    assert subprocess.run(cli(*argv, "-q", "--resume"), capture_output=True).returncode == 0
     assert checkpoint_info(ck)["complete"]
 
 

@@ -403,28 +403,21 @@ def test_killed_reproduce_resumes_to_the_same_files(quick_run, tmp_path) -> None
     writes the same bytes as the uninterrupted run; the journal is gone when the run completes."""
     import signal
     import subprocess
-    import sys
-    import time
+
+    from processes import cli, run_and_stop
 
     from elastica_nlp.reproduce import JOURNAL
 
     _, want, _ = quick_run
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "elastica_nlp.cli", "reproduce", "--quick", "--out", str(out)]
-    proc = subprocess.Popen([*cmd, "--workers", "1", "-q"], stderr=subprocess.PIPE)
-    journal, t0 = out / JOURNAL, time.monotonic()
-    try:
-        while not (journal.exists() and _journal_records(journal) >= 6):  # header + 5 jobs
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() - t0 < 300, "no job finished"
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGKILL)
-        proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == -signal.SIGKILL
+    cmd = cli("reproduce", "--quick", "--out", str(out))
+    journal = out / JOURNAL
+    rc, _ = run_and_stop(
+        [*cmd, "--workers", "1", "-q"],
+        lambda: journal.exists() and _journal_records(journal) >= 6,  # the header and 5 jobs
+        signal.SIGKILL,
+    )
+    assert rc == -signal.SIGKILL
     kept = _journal_records(journal) - 1
     assert kept >= 5
     again = subprocess.run([*cmd, "-q"], capture_output=True, text=True)

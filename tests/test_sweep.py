@@ -12,13 +12,11 @@ import concurrent.futures as cf
 import csv
 import json
 import math
-import os
 import signal
 import subprocess
-import sys
-import time
 
 import pytest
+from processes import cli, lines_in, run_and_stop
 
 from elastica_nlp.cli import main
 from elastica_nlp.sweep import (
@@ -398,41 +396,25 @@ KILL_ARGV = [
 ]
 
 
-def _cli(*argv: str) -> list[str]:
-    return [sys.executable, "-m", "elastica_nlp.cli", *argv]
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_killed_sweep_resumes_and_loses_nothing(tmp_path, workers):
     ref_dir, out = tmp_path / "ref", tmp_path / "out"
-    done = subprocess.run(
-        _cli(*KILL_ARGV, "--workers", "1", "--out", str(ref_dir), "-q"), capture_output=True
-    )
+    done = subprocess.run(cli(*KILL_ARGV, "--workers", "1", "--out", str(ref_dir), "-q"), capture_output=True)
     assert done.returncode == 0, done.stderr
     jsonl = out / "sweep_max_insertion.jsonl"
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(_cli(*KILL_ARGV, "--workers", workers, "--out", str(out), "-q"), env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
-    try:
-        t0 = time.monotonic()
-        while not (jsonl.exists() and jsonl.read_bytes().count(b"\n") >= 1 + 3):  # header and 3 rows
-            assert proc.poll() is None, f"the sweep ended before it could be stopped: {proc.communicate()}"
-            assert time.monotonic() - t0 < 300, "no rows appeared"
-            time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == -signal.SIGKILL
+    rc, _ = run_and_stop(
+        cli(*KILL_ARGV, "--workers", workers, "--out", str(out), "-q"),
+        lines_in(jsonl, 1 + 3),  # the header and 3 rows
+        signal.SIGKILL,
+    )
+    assert rc == -signal.SIGKILL
     info = sweep_info(jsonl)
     assert info is not None and 3 <= info["rows"] < 12 and not info["complete"]
     before = {x["index"]: x["row"] for x in read_sweep(jsonl)[1]}
-    again = subprocess.run(_cli(*KILL_ARGV, "--out", str(out), "-q"), capture_output=True, text=True)
+    again = subprocess.run(cli(*KILL_ARGV, "--out", str(out), "-q"), capture_output=True, text=True)
     assert again.returncode == 2 and "unfinished sweep" in again.stderr and "--resume" in again.stderr
-    resumed = subprocess.run(_cli(*KILL_ARGV, "--workers", workers, "--out", str(out), "--resume"),
+    resumed = subprocess.run(cli(*KILL_ARGV, "--workers", workers, "--out", str(out), "--resume"),
                              capture_output=True, text=True)  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
     assert f"resuming {jsonl}: {info['rows']} of 12 cases on disk" in resumed.stderr
