@@ -33,6 +33,7 @@ def reason_of(message: str) -> str:
     """A short, number-free class of an error message, for counting by reason."""
     head = message.split(";")[0]
     for pat, name in (
+        (r"leaves the channel behind clamp (\w)", "rod leaves the channel behind clamp {0}"),
         (r"residual (\w+) = .* exceeds", "residual {0} above tolerance"),
         (r"Ipopt did not converge: (\w+)", "Ipopt: {0}"),
         (r"force cap", "force cap reached"),
