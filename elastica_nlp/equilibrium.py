@@ -189,6 +189,22 @@ class StepResult:
     def to_guess(self) -> Guess:
         return Guess(dict(self.values), self.shape)
 
+    def solve_again(self, **overrides) -> StepResult:
+        """:func:`solve_equilibrium` of this result's own problem (channel, friction, pattern,
+        control, input value, references, friction modes and grid), with ``overrides`` for any of
+        its keyword arguments (``guess``, ``discretisation``, ``options``, ...)."""
+        kw = dict(
+            pattern=self.pattern,
+            control=self.control,
+            value=self.value,
+            reference=self.reference,
+            wall_mode=self.wall_mode,
+            clamp_mode=self.clamp_mode,
+            discretisation=self.discretisation,
+        )
+        kw.update(overrides)
+        return solve_equilibrium(self.channel, self.friction, **kw)
+
     def to_state_dict(self) -> dict:
         """Everything needed to rebuild this result exactly, and what it belongs to (JSON-ready;
         floats round-trip). Format and fields: :mod:`elastica_nlp.state`."""

@@ -44,7 +44,7 @@ import casadi
 import numpy as np
 
 import elastica_nlp
-from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid, solve_equilibrium
+from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
 from elastica_nlp.equilibrium import PROFILE
 from elastica_nlp.io import write_csv, write_json
 from elastica_nlp.shooting import VALUE_KEYS, shoot_like
@@ -125,19 +125,9 @@ def _step_records(paths: dict[str, object], max_states: int | None = None) -> li
     for name, path in paths.items():
         res = path.results[: None if max_states is None else max_states + 1]
         for k, (prev, r) in enumerate(zip(res[:-1], res[1:], strict=True)):
-            modes = dict(
-                pattern=r.pattern,
-                control=r.control,
-                value=r.value,
-                reference=r.reference,
-                wall_mode=r.wall_mode,
-                clamp_mode=r.clamp_mode,
-                discretisation=r.discretisation,
-                raise_on_failure=False,
-            )
             PROFILE.clear()
             t = time.perf_counter()
-            warm = solve_equilibrium(r.channel, r.friction, guess=prev, **modes)
+            warm = r.solve_again(guess=prev, raise_on_failure=False)
             t_warm = time.perf_counter() - t
             t_verify = PROFILE.get("verify_seconds", 0.0)
             t = time.perf_counter()

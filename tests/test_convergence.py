@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from elastica_nlp import Discretisation, SolverOptions, solve_equilibrium
+from elastica_nlp import Discretisation, SolverOptions
 from elastica_nlp.shooting import VALUE_KEYS
 from elastica_nlp.state import CONVERGED
 
@@ -66,19 +66,7 @@ def test_nlp_converges_at_rk4_order(state, paper_paths, shoot_like) -> None:
     assert exact.success, exact.message
     errors = {"s_B": [], "M_A": []}
     for n in NODES:
-        rn = solve_equilibrium(
-            r.channel,
-            r.friction,
-            pattern=r.pattern,
-            control=r.control,
-            value=r.value,
-            reference=r.reference,
-            wall_mode=r.wall_mode,
-            clamp_mode=r.clamp_mode,
-            guess=r,
-            discretisation=Discretisation(nodes=n, substeps=1),
-            options=OPTIONS,
-        )
+        rn = r.solve_again(guess=r, discretisation=Discretisation(nodes=n, substeps=1), options=OPTIONS)
         assert rn.status in CONVERGED, f"N = {n}: {rn.status}"
         for key, errs in errors.items():
             errs.append(abs(rn.values[key] - exact.values[key]))

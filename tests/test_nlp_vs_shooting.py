@@ -386,18 +386,7 @@ def test_nlp_state_matches_shooting(case: Case, nlp_state, shoot_like) -> None:
     key, err = worst(d, scaled=True)
     assert err <= TOL_OWN_GRID, f"{r.discretisation}: {key} differs by {err:.2e} (scaled); {_table(d)}"
 
-    fine = solve_equilibrium(
-        r.channel,
-        r.friction,
-        pattern=r.pattern,
-        control=r.control,
-        value=r.value,
-        reference=r.reference,
-        wall_mode=r.wall_mode,
-        clamp_mode=r.clamp_mode,
-        guess=r,
-        discretisation=FINE,
-    )
+    fine = r.solve_again(guess=r, discretisation=FINE)
     d_fine = disagreement(fine, sol.values)
     key, err = worst(d_fine, scaled=False)
     assert err <= TOL, f"{FINE}: {key} differs by {err:.2e}; {_table(d_fine)}"

@@ -95,12 +95,8 @@ def test_newton_matches_ipopt_on_every_pattern(states) -> None:
     kinds = {(r.pattern.contact.value, r.pattern.wall) for _, r in states}
     assert len(kinds) == 5 and {r.clamp_mode.value for _, r in states} >= {"stick", "slip+", "slip-"}
     for prev, r in states:
-        kw = dict(
-            pattern=r.pattern, control=r.control, value=r.value, reference=r.reference, wall_mode=r.wall_mode,
-            clamp_mode=r.clamp_mode, guess=prev, discretisation=r.discretisation,
-        )  # fmt: skip
-        a = solve_equilibrium(PSI150, FR, options=IPOPT, **kw)
-        b = solve_equilibrium(PSI150, FR, **kw)
+        a = r.solve_again(guess=prev, options=IPOPT)
+        b = r.solve_again(guess=prev)
         assert b.solves[-1][0] == "newton" and b.status == "Newton_Converged", b.solves
         assert b.success and a.success
         assert np.max(np.abs(b._x - a._x)) <= 1e-10, r.label
