@@ -1,0 +1,239 @@
+"""Reading files as untrusted data: strict JSON, JSON Lines and TOML, bounded in size and depth.
+
+Everything the library reads from disk (checkpoints, the ``reproduce`` journal, sweep files,
+channel TOML files, run configurations, sweep case files, calibration CSV files) comes from a
+results folder or a colleague's e-mail and is treated as data, never as code: nothing is
+unpickled or evaluated. The readers here are the common first layer of every such file:
+
+- the file is read only if it is a regular file of at most ``max_bytes`` (a directory, a FIFO,
+  a file that cannot be read or is too large is a :class:`DataFileError` before any parsing);
+- JSON is parsed strictly: no ``NaN``/``Infinity``, no duplicate keys in an object, integers of
+  at most :data:`MAX_INT_DIGITS` digits, nesting at most :data:`MAX_DEPTH` deep;
+- JSON Lines keeps the complete lines (a last line without its newline was cut off by a stop and
+  is returned apart, so that a writer can truncate it before appending);
+- TOML is parsed by ``tomllib`` with the same limits on integers and depth;
+- :func:`parse_decimal` reads one number written as a plain ASCII decimal (``1.5``, ``-2e-3``),
+  refusing what Python's ``float()`` would also take (``1_2``, Arabic-Indic digits, ``nan``).
+
+Every error is one line that names the file and what is wrong; the readers change nothing on
+disk. The checks of each format's content (types, ranges, version) are done by its own module
+on the structures returned here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import stat
+from pathlib import Path
+
+__all__ = [
+    "DataFileError",
+    "MAX_DEPTH",
+    "MAX_INT_DIGITS",
+    "read_data",
+    "parse_json",
+    "read_json",
+    "read_jsonl",
+    "read_toml",
+    "parse_decimal",
+    "check_depth",
+]
+
+#: deepest nesting of arrays and objects (tables) accepted in any data file
+MAX_DEPTH = 32
+#: longest integer literal accepted (a count or an index never needs more)
+MAX_INT_DIGITS = 20
+#: default size limit of a data file [bytes]
+DEFAULT_MAX_BYTES = 64 * 2**20
+
+
+class DataFileError(ValueError):
+    """A data file that cannot be used: the message names the file and what is wrong (one line)."""
+
+
+def _where(path: str | os.PathLike) -> str:
+    return repr(os.fspath(path))
+
+
+def read_data(path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MAX_BYTES) -> bytes:
+    """The bytes of the regular file ``path`` (``what`` names it in messages: "checkpoint")."""
+    where = f"{what} {_where(path)}"
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except FileNotFoundError:
+        raise DataFileError(f"{where} does not exist") from None
+    except IsADirectoryError:
+        raise DataFileError(f"{where} is a folder, not a file") from None
+    except OSError as exc:
+        raise DataFileError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise DataFileError(f"{where} is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise DataFileError(f"{where} is not a regular file")
+        if st.st_size > max_bytes:
+            raise DataFileError(f"{where} is {st.st_size} bytes, more than the {max_bytes} a {what} may have")
+        chunks = []
+        size = 0
+        while True:
+            try:
+                chunk = os.read(fd, 1 << 20)
+            except OSError as exc:
+                raise DataFileError(f"{where} cannot be read: {exc.strerror or exc}") from None
+            if not chunk:
+                break
+            size += len(chunk)
+            if size > max_bytes:  # grew while being read
+                raise DataFileError(f"{where} is more than the {max_bytes} bytes a {what} may have")
+            chunks.append(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def check_depth(obj: object, where: str, limit: int = MAX_DEPTH) -> None:
+    """Refuse a structure nested more than ``limit`` deep, or holding a non-finite float or an
+    integer of more than :data:`MAX_INT_DIGITS` digits (iteratively: no recursion limit is hit)."""
+    stack = [(obj, 1)]
+    while stack:
+        value, depth = stack.pop()
+        items = value.values() if isinstance(value, dict) else value
+        if depth > limit:
+            raise DataFileError(f"{where}: nested more than {limit} levels deep")
+        for v in items:
+            if isinstance(v, (dict, list)):
+                stack.append((v, depth + 1))
+            elif isinstance(v, float):
+                if not math.isfinite(v):
+                    raise DataFileError(f"{where}: a number out of range (it overflows to infinity)")
+            elif isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 66:
+                raise DataFileError(f"{where}: an integer of more than {MAX_INT_DIGITS} digits")
+
+
+def _no_duplicates(where: str):
+    def hook(pairs: list[tuple[str, object]]) -> dict:
+        out: dict = {}
+        for k, v in pairs:
+            if k in out:
+                raise DataFileError(f"{where}: the key {k!r} appears twice in one object")
+            out[k] = v
+        return out
+
+    return hook
+
+
+def _constant(where: str):
+    def hook(name: str) -> float:
+        raise DataFileError(f"{where}: {name} is not a number JSON allows (write a finite number)")
+
+    return hook
+
+
+def _integer(where: str):
+    def hook(text: str) -> int:
+        digits = len(text.lstrip("-"))
+        if digits > MAX_INT_DIGITS:
+            raise DataFileError(f"{where}: an integer of {digits} digits (at most {MAX_INT_DIGITS})")
+        return int(text)
+
+    return hook
+
+
+def parse_json(text: str | bytes, where: str) -> object:
+    """One JSON value, strictly (see the module's docstring); ``where`` prefixes every message."""
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise DataFileError(
+                f"{where}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at {exc.start})"
+            ) from None
+    try:
+        value = json.loads(
+            text,
+            object_pairs_hook=_no_duplicates(where),
+            parse_constant=_constant(where),
+            parse_int=_integer(where),
+        )
+    except json.JSONDecodeError as exc:
+        raise DataFileError(
+            f"{where}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+        ) from None
+    except RecursionError:
+        raise DataFileError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise DataFileError(f"{where}: a number out of range (it overflows to infinity)")
+    if isinstance(value, (dict, list)):
+        check_depth(value, where)
+    return value
+
+
+def read_json(path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MAX_BYTES) -> object:
+    """The JSON value in the file ``path`` (strict; one-line :class:`DataFileError` otherwise)."""
+    return parse_json(read_data(path, what, max_bytes=max_bytes), f"{what} {_where(path)}")
+
+
+def read_jsonl(
+    path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MAX_BYTES
+) -> tuple[list[object], int, bool]:
+    """The complete lines of a JSON Lines file: (values, bytes they take, whether a torn last line
+    (no newline: cut off by a stop) follows them). A bad complete line is an error naming it."""
+    data = read_data(path, what, max_bytes=max_bytes)
+    end = data.rfind(b"\n") + 1
+    values = []
+    for i, line in enumerate(data[:end].split(b"\n")[:-1], start=1):
+        values.append(parse_json(line, f"{what} {_where(path)}, line {i}"))
+    return values, end, end < len(data)
+
+
+def read_toml(path: str | os.PathLike, what: str, *, max_bytes: int = 4 * 2**20) -> dict:
+    """The table in a TOML file (integers and nesting bounded as for JSON)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib  # type: ignore[no-redef]
+
+    where = f"{what} {_where(path)}"
+    data = read_data(path, what, max_bytes=max_bytes)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(
+            f"{where}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at {exc.start})"
+        ) from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFileError(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise DataFileError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
+    except ValueError as exc:  # e.g. Python's limit on the digits of an integer
+        raise DataFileError(f"{where}: {str(exc).splitlines()[0]}") from None
+    check_depth(table, where)
+    return table
+
+
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+
+
+def parse_decimal(text: str) -> float | None:
+    """``text`` (stripped of blanks) as a finite float if it is a plain ASCII decimal number, else None.
+
+    ``float()`` also reads ``1_2``, ``nan``, ``inf`` and digits of other scripts; a data file
+    holding those is more likely damaged than meant, so they are not numbers here. A decimal
+    that overflows (``1e999``) is not a number either.
+    """
+    s = text.strip()
+    if len(s) > 64 or not _DECIMAL.match(s):
+        return None
+    v = float(s)
+    return v if math.isfinite(v) else None
+
+
+def display(path: str | os.PathLike) -> str:
+    """A path as messages show it (quoted)."""
+    return _where(Path(path))
