@@ -1,8 +1,8 @@
 """Every documented public entry point refuses a wrong argument with a TypeError or a ValueError
 (issue 7, item 6), never an AttributeError, KeyError or IndexError from deep inside.
 
-The list below is the API documented in README.md (Python API, Channels, Sensitivities and
-calibration, Units). For each entry point one valid call is written out; each argument in turn is
+The list below is the API documented in docs/guide.md (The Python API, Channels, Sensitivities
+and calibration, Physical units). For each entry point one valid call is written out; each argument in turn is
 replaced by values of the wrong kind (a dict, a string, an object, NaN, a list, None where None is
 not the default) and the call must be refused at once: an accepted wrong value would start a
 computation, which the alarm turns into a failure.
@@ -25,7 +25,7 @@ from elastica_nlp.reproduce import ReproduceSettings, reproduce
 
 CH = e.CircularChannel.from_degrees(150.0, 0.8)
 FR = e.Friction(0.5, 1.0)
-HALF = math.radians(75)  # the README's own channel, here with b = 1
+HALF = math.radians(75)  # the guide's own channel (docs/guide.md, "Channels"), here with b = 1
 BAD = {
     "dict": {"x": 1},
     "str": "abc",

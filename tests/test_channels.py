@@ -279,8 +279,9 @@ def test_binary_and_missing_toml(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_users_own_walls_reproduce_the_built_in_ellipse() -> None:
-    """The README's worked example: the elliptic bend written by hand as a ParametricChannel (other
-    coordinates, no NLP parameters) gives the built-in EllipticChannel's Delta_l_max."""
+    """The guide's worked example (docs/guide.md, "Channels"): the elliptic bend written by hand as a
+    ParametricChannel (other coordinates, no NLP parameters) gives the built-in EllipticChannel's
+    Delta_l_max."""
     from elastica_nlp import Friction, max_insertion
 
     b, half = 1.1, math.radians(75)

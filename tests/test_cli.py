@@ -341,8 +341,8 @@ def test_config_range_error_names_the_file_and_key(tmp_path, capsys, monkeypatch
     assert "got 1.2 (option --eta)" in err
 
 
-def test_readme_says_which_commands_take_which_options(capsys):
-    """README: the channel options and --config belong to the three path commands, not paper."""
+def test_guide_says_which_commands_take_which_options(capsys):
+    """docs/guide.md: the channel options and --config belong to the three path commands, not paper."""
     from pathlib import Path
 
     for cmd in ("max-insertion", "cycle", "sinusoid", "paper"):
@@ -352,9 +352,9 @@ def test_readme_says_which_commands_take_which_options(capsys):
         assert has == (cmd != "paper"), cmd
         assert all(opt in text for opt in ("--nodes", "--substeps", "--quiet"))
         assert ("--resume" in text) == (cmd != "paper")
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    assert "every command takes `--psi-deg`" not in readme
-    assert "`max-insertion`, `cycle` and `sinusoid` take `--psi-deg`" in readme
+    guide = (Path(__file__).parents[1] / "docs" / "guide.md").read_text()
+    assert "every command takes `--psi-deg`" not in guide
+    assert "`max-insertion`, `cycle` and `sinusoid` take `--psi-deg`" in guide
 
 
 @pytest.mark.parametrize(

@@ -136,3 +136,20 @@ def test_sweep_benchmark(tmp_path, capsys) -> None:
     assert d["cases"] == 3 and sum(d["outcomes"].values()) == 3
     assert all(r["rows_equal_serial"] and r["seconds"] > 0 for r in d["runs"].values())
     assert set(d["runs"]) >= {"serial", "process_pool"}
+
+
+def test_doc_figures(tmp_path, capsys) -> None:
+    """The README's picture, on a coarse grid: the rod as B slips, with the data beside it; the state
+    written is at the clamp's friction limit, P_B = mu_B |Q_B|, and slides on the wall at both
+    ends of the contact, T = mu_l R (Liu & Chen 2012, eq. 20-21)."""
+    rc = script_main("doc_figures")(["--out", str(tmp_path), "--nodes", "8", "-q"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert_written(tmp_path, "rod_max_insertion.png", "rod_max_insertion.csv", "rod_max_insertion.json")
+    d = json.loads((tmp_path / "rod_max_insertion.json").read_text())
+    s = d["state"]
+    assert d["verified"] and d["pattern"].startswith("sliding line contact")
+    assert s["P_B"] == pytest.approx(d["case"]["mu_clamp"] * abs(s["Q_B"]), rel=1e-8)
+    for end in ("C", "D"):
+        assert s[f"T_{end}"] == pytest.approx(d["case"]["mu_wall"] * s[f"R_{end}"], rel=1e-8)
+    assert s["s_C"] < s["s_D"] < s["s_B"] and min(d["line_load"]["q"]) > 0
