@@ -1,4 +1,4 @@
-"""Argument checks shared by every public entry point (house style point 2).
+"""Argument checks shared by every public entry point.
 
 Each check names the parameter, what it received and what it expected, and returns the value
 in its canonical Python type: numpy integer and float scalars are accepted wherever a Python

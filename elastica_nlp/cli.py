@@ -136,8 +136,8 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
         type=FsPath,
         default=None,
         metavar="FILE.toml",
-        help="channel shape from a TOML file (kind = circular, elliptic or centreline; see README); "
-        "instead of --psi-deg/--eta",
+        help="channel shape from a TOML file (kind = circular, elliptic or centreline; see the section "
+        "Channels of docs/guide.md); instead of --psi-deg/--eta",
     )
     g.add_argument(
         "--psi-deg",

@@ -468,7 +468,7 @@ def solve_equilibrium(
     if math.isfinite(qb) and abs(qb) > 1e-9:
         sgnQB = math.copysign(1.0, qb)
     else:
-        # the free symmetric rod has Q_B = F_A tan(theta_B - chord) (DESIGN.md)
+        # the free symmetric rod has Q_B = F_A tan|theta_B - chord| (docs/model.md, "Clamp B friction")
         sgnQB = math.copysign(
             1.0,
             (value if control is Control.FORCE else gvals.get("F_A", 1.0)) / channel.clamp_threshold or 1.0,

@@ -1,7 +1,7 @@
 """Validated, frozen input objects: channel, friction, discretisation, solver options.
 
 Every constructor checks its values and raises :class:`ValueError` naming the value received,
-the range expected and the unit (house style point 2).
+the range expected and the unit.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ The rod state (theta, x, y, M) lives on the shooting nodes of every free segment
 lengths are unknowns; the channel's parameters, friction coefficients, rolling references and the
 complementarity relaxation are parameters; control mode and friction modes are set through
 variable bounds. Each problem is built once (:func:`get_problem` caches it) and re-solved
-with new parameters, bounds and a primal-dual warm start (house style points 4-6).
+with new parameters, bounds and a primal-dual warm start (docs/model.md, "Numerical method").
 
 :class:`Builder` links the segments: clamp A, the first free segment, the pattern's own unknowns
 and constraints (:meth:`elastica_nlp.patterns.Pattern.build`), the last free segment, clamp B and
@@ -266,23 +266,28 @@ def _build(pattern: Pattern, disc: Discretisation, channel: Channel, sym: type, 
     # Clamp A (eq. 10-12); internal force on the first segment is -f_A (docs/model.md).
     b.eq("bc_A", b.Xs[0][:, 0] - ca.vertcat(thA, xA, yA, M_A))
     b.n1 = -(F_A * _t(thA) + Q_A * _nr(thA))
-    b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")
+    b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")  # eq. (6)-(9) with the force of eq. (2)-(3) before C
     nan = ca.SX(np.nan)
     b.out = {k: nan for k in OUTPUTS}
     b.out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
     n_last, total = pattern.build(b)
     if pattern.n_segments > 1:
+        # eq. (6)-(9) beyond the contact, with the force past C (eq. 2-3) or past D (eq. 37-38)
         b.shoot(b.Xs[1], n_last, b.Ls[1], "ode_2")
 
     XB = b.Xs[-1][:, N]
     b.eq("bc_B", ca.vertcat(XB[0] - thB, XB[1] - xB, XB[2] - yB))  # eq. (13)-(15)
     dl_B = b.P["dlB_ref"] + b_p - b_m
     s_B0 = channel.s_b0_sx(b.pc_vec)
+    # s_B = s_B0 + Delta_l with Delta_l = Delta_l_A - Delta_l_B, eq. (44)
     b.eq("length", total - (s_B0 + dl_A - dl_B))
     P_B = -ca.dot(n_last, _t(thB))
     Q_B = ca.dot(n_last, _nr(thB))
+    # Coulomb friction at B, c+- = mu_B |Q_B| -+ P_B >= 0 with the sign of Q_B a parameter
+    # (docs/model.md, "Coulomb friction as complementarity")
     b.eq("clamp_p", c_p - (b.P["mu_B"] * b.P["sgnQB"] * Q_B - P_B))
     b.eq("clamp_m", c_m - (b.P["mu_B"] * b.P["sgnQB"] * Q_B + P_B))
+    # B slips out only at c+ = 0, in only at c- = 0 (docs/model.md, "Coulomb friction as complementarity")
     b.le("compl_clamp_p", b_p * c_p, b.P["tau"])
     b.le("compl_clamp_m", b_m * c_m, b.P["tau"])
     b.out.update(dl_B=dl_B, s_B=s_B0 + dl_A - dl_B, P_B=P_B, Q_B=Q_B, b_p=b_p, b_m=b_m, c_p=c_p, c_m=c_m)

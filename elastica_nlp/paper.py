@@ -67,7 +67,8 @@ PSI_DEG, ETA, MU_CLAMP = 150.0, 0.8, 1.0
 #: Units of the dimensionless quantities (eq. 4-5).
 UNITS = {"length": "r_o", "force": "EI/r_o^2", "work": "EI/r_o", "time": "input periods"}
 
-#: Values printed in the paper (Section 4 and 6; DESIGN.md "Paper values to reproduce").
+#: Values printed in the paper (Liu & Chen 2012, Sections 4 and 6; the table in docs/guide.md,
+#: "The paper's values").
 PAPER = {
     "dl_max_C_mu0": 0.165,
     "dl_max_C_mu0.5": 0.174,

@@ -111,7 +111,7 @@ FIGURES: tuple[StudyFigure, ...] = (
 TEXT_CASES = ((165.0, 0.3), (120.0, 0.3))
 
 #: Slack [-] on ratios |P_B|/|Q_B|: the solver reproduces the free rod's ratio cot(psi/2) to ~1e-10
-#: (docs/model.md), so a ratio that falls by less than this has not decreased.
+#: (docs/model.md, "Clamp B friction"), so a ratio that falls by less than this has not decreased.
 RATIO_TOL = 1e-9
 
 SYMBOL = {"psi_deg": "psi", "eta": "eta", "mu_wall": "mu_l"}

@@ -295,7 +295,8 @@ class MaxInsertion:
     outcome : str
         'slips' (Delta_l_max exists), 'slips_at_once' (mu_B below the threshold cot(psi/2):
         B slips before the rod deforms, Fig. 9) or 'holds' (B is shown to hold at every force:
-        mu_B above the supremum of |P_B|/|Q_B| along the path, docs/model.md).
+        mu_B above the supremum of |P_B|/|Q_B| along the path, docs/model.md, "No maximal
+        insertion: the clamp ratio at large force").
     reason : str
         The evidence for ``outcome``, in words and numbers.
     """
@@ -344,7 +345,8 @@ def max_insertion(
     |F_A| is raised on a growing grid (the larger of ``dF`` and 25 % of |F_A|; every transition
     is located exactly) until clamp B slips, or until B is shown to hold at every larger force
     (``outcome='holds'``: mu_B exceeds the supremum of |P_B|/|Q_B| along the path, from the
-    taut-string limit under tension, docs/model.md). There is no fixed force ceiling.
+    taut-string limit under tension; docs/model.md, "No maximal insertion: the clamp ratio at large
+    force"). There is no fixed force ceiling.
 
     Parameters
     ----------
@@ -458,9 +460,9 @@ def displacement_history(
 def _beyond_taut_string(exc: StepperError, channel: Channel, friction: Friction, target: float) -> None:
     """Say so when a displacement-controlled input asks, with B stuck, for a Delta_l the rod
     cannot reach: it is never shorter than the taut string from A to B (docs/model.md, "No
-    maximal insertion"), so Delta_l > length - s_B0. If moreover mu_B exceeds the limit cot(alpha)
-    of |P_B|/|Q_B| under tension, B does not slip at any force either: no equilibrium exists and
-    the error's kind becomes "no_equilibrium"."""
+    maximal insertion: the clamp ratio at large force"), so Delta_l > length - s_B0. If moreover
+    mu_B exceeds the limit cot(alpha) of |P_B|/|Q_B| under tension, B does not slip at any force
+    either: no equilibrium exists and the error's kind becomes "no_equilibrium"."""
     r = exc.state.result
     if r.clamp_mode is not ClampMode.STICK:
         return

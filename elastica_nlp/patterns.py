@@ -1,7 +1,8 @@
 """Contact patterns (Liu & Chen 2012, Section 3) as small objects, and the friction modes.
 
 A pattern is a value (hashable, saved in files by its ``contact`` and ``wall``) that also supplies
-what is specific to it (house style point 9; DESIGN.md "Architecture"):
+what is specific to it, so that the NLP builder links the segments without knowing what lies
+between them:
 
 - its unknowns and constraints in the equilibrium NLP (:meth:`Pattern.build`, called by
   :mod:`elastica_nlp.nlp`, which links the segments);
@@ -234,20 +235,23 @@ class _WallContact(Pattern):
         XC = b.Xs[0][:, b.N]
         thC = XC[0]
         if wall.tangent_parametrised:
-            # circle: the wall parameter is the tangent angle (eq. 16-17, 39-40)
+            # circle: the wall parameter is the tangent angle, so tangency (eq. 42) holds by
+            # construction
             u_C = thC
             W = wall.sx(u_C, b.pc_vec)
-            b.eq("contact_C", XC[1:3] - ca.vertcat(W["x"], W["y"]))
+            b.eq("contact_C", XC[1:3] - ca.vertcat(W["x"], W["y"]))  # eq. (16)-(17), (39)-(40)
         else:
             u_C = b.V.add("u_C")
             W = wall.sx(u_C, b.pc_vec)
             # position on the wall and tangency: t_rod x t_wall = 0 (the branch t_rod . t_wall > 0 is
             # the one the guess starts on; the verification checks it)
             tang = ca.cos(thC) * W["ty"] - ca.sin(thC) * W["tx"]
+            # eq. (16)-(17) and (42) on any wall (docs/model.md, "Point contact on a general wall")
             b.eq("contact_C", ca.vertcat(XC[1] - W["x"], XC[2] - W["y"], tang))
         s_C = b.Ls[0]
         # accumulated forward slip (docs/model.md, corrected eq. 18): S = dl_A - s_C + w(u_C)
         S = b.dl_A - s_C + wall.arc_sx(u_C, b.pc_vec)
+        # S - S_(b) = d+ - d-: rolling (d+- = 0) keeps the slip, eq. (18) as corrected in docs/model.md
         b.eq("slip", S - b.P["S_ref"] - (d_p - d_m))
         b.out.update(
             s_C=s_C,
@@ -265,6 +269,8 @@ class _WallContact(Pattern):
 
     def _complementarity(self, b: Builder, d) -> None:
         d_p, d_m, a_p, a_m = d
+        # slip forwards only where T = +mu_l R, backwards only where T = -mu_l R (eq. 19-22 as the
+        # limits; docs/model.md, "Coulomb friction as complementarity")
         b.le("compl_wall_p", d_p * a_p, b.P["tau"])
         b.le("compl_wall_m", d_m * a_m, b.P["tau"])
 
@@ -330,8 +336,12 @@ class PointContact(_WallContact):
         eps = float(self.wall.eps)  # type: ignore[union-attr]
         R, T = b.V.add("R_C"), b.V.add("T_C")
         fC = eps * R * _nr(thC) - T * _t(thC)
-        n2 = b.n1 - fC
+        n2 = b.n1 - fC  # the force jumps across C, eq. (2)-(3)
+        # theta, x, y and M continuous across C: no concentrated couple (docs/model.md, "Findings and
+        # corrections", eq. (1))
         b.eq("cont_C", b.Xs[1][:, 0] - XC)
+        # cone slacks a+- = mu_l R -+ T >= 0, |T_C| <= mu_l R_C (eq. 19; docs/model.md, "Coulomb
+        # friction as complementarity")
         b.eq("cone_p", d[2] - (b.P["mu_l"] * R - T))
         b.eq("cone_m", d[3] - (b.P["mu_l"] * R + T))
         b.out.update(R_C=R, T_C=T, mu=T / R)
@@ -382,7 +392,9 @@ class LineContact(_WallContact):
         b.eq("curv_C", XC[3] - W["kappa"])  # eq. (41): M continuous, M(C) = kappa_w(C)
         sw = float(self.wall.eps)  # type: ignore[union-attr]
         end = wall.line_law(b, seg, sw=sw, n1=b.n1, thC=thC, u_C=u_C, W_C=W, mu=mu, R_D=R_D)
-        b.eq("start_D", b.Xs[1][:, 0] - end["start_D"])
+        b.eq("start_D", b.Xs[1][:, 0] - end["start_D"])  # eq. (39)-(42) at D: the rod leaves the wall
+        # one ratio mu = F_s/q with |mu| <= mu_l over the contact (eq. 20-22, Section 3.4;
+        # docs/model.md, "Coulomb friction as complementarity")
         b.eq("cone_p", d[2] - (b.P["mu_l"] - mu))
         b.eq("cone_m", d[3] - (b.P["mu_l"] + mu))
         b.out.update(

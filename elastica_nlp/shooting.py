@@ -6,8 +6,8 @@ friction conditions to zero with :func:`scipy.optimize.root`. This module delibe
 nothing from the package except :mod:`elastica_nlp.inputs`, :mod:`elastica_nlp.channels` (and the
 argument checks it uses), so that it stays an independent reference for the NLP solver.
 
-Conventions (``docs/model.md``, DESIGN.md "General walls")
-----------------------------------------------------------
+Conventions (docs/model.md, "General walls")
+--------------------------------------------
 State (theta, x, y, M) with theta' = M, x' = cos theta, y' = sin theta, M' = Fx sin theta -
 Fy cos theta. ``n = (Fx, Fy)`` is the force of the distal part on the proximal part, so
 n' = -f for a distributed load f and n jumps by -f_C across a concentrated force f_C.

@@ -1,13 +1,13 @@
 """Path-dependent quasi-static stepping with exact location of pattern transitions.
 
-The stepper carries an explicit state (house style point 8): the last verified equilibrium,
-with its primal-dual solution, contact pattern, friction modes and the rolling references
-(accumulated wall slip S and Delta_l_B). A step to a new input value is solved with the
-friction modes held fixed; the admissibility conditions of those modes are continuous *event
-functions* along that branch (normal forces, cone slacks, curvature margin, clearance, contact
-length). When one changes sign the crossing is located by Brent's method to ``event_xtol``
-in the input, the pattern or mode is switched there and the step continues. Slip reversals
-(sliding -> rolling at the wall, slipping -> stuck at B) are located where the slip rate
+The stepper carries an explicit state, so that a path can be resumed, bisected at a transition or
+replayed: the last verified equilibrium with its primal-dual solution, contact pattern, friction
+modes and the rolling references (accumulated wall slip S and Delta_l_B). A step to a new input
+value is solved with the friction modes held fixed; the admissibility conditions of those modes
+are continuous *event functions* along that branch (normal forces, cone slacks, curvature margin,
+clearance, contact length). When one changes sign the crossing is located by Brent's method to
+``event_xtol`` in the input, the pattern or mode is switched there and the step continues. Slip
+reversals (sliding -> rolling at the wall, slipping -> stuck at B) are located where the slip rate
 along the sliding branch vanishes.
 """
 
@@ -390,8 +390,9 @@ class Stepper:
             # (|Q_B| itself, not the NLP's slack, whose sign of Q_B is a parameter)
             load = abs(v["P_B"]) + abs(v["Q_B"])
             cap = self.friction.mu_clamp * abs(v["Q_B"])
-            # Re-armed just beyond the limit (DESIGN.md): after a reversal B stays exactly at its
-            # friction limit (a rolling line contact freezes D-B), which is stuck, not slipping.
+            # Re-armed just beyond the limit (docs/model.md, "Clamp B friction"): after a reversal B
+            # stays exactly at its friction limit (a rolling line contact freezes D-B), which is
+            # stuck, not slipping.
             arm = 1e-10
             e["clamp_out"] = (cap - v["P_B"]) / load + arm if load > 1e-9 else 1.0
             e["clamp_in"] = (cap + v["P_B"]) / load + arm if load > 1e-9 else 1.0

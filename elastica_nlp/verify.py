@@ -4,9 +4,9 @@ The rod is re-integrated from clamp A with ``scipy.integrate.solve_ivp`` (DOP853
 tolerances) using only the scalar unknowns of the solution (M_A, Q_A, F_A, contact forces,
 lengths); the internal forces are rebuilt here in numpy, not taken from the CasADi graph. On a
 line contact the equations along the wall are integrated (du/ds, theta' = kappa_w and
-dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w', DESIGN.md "General walls") with the
-normal load q = -sw (kappa_w'' + P kappa_w) checked at every point, for every wall, the circle
-included: the capstan closed form of the NLP is never re-typed here, so an error in it cannot
+dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w'; docs/model.md, "Line contact on a general
+wall") with the normal load q = -sw (kappa_w'' + P kappa_w) checked at every point, for every wall,
+the circle included: the capstan closed form of the NLP is never re-typed here, so an error in it cannot
 pass. From that independent shape we measure the boundary and contact residuals, the difference
 from the NLP's shooting nodes (the discretisation error), the friction-cone margins, the
 complementarity of slip and friction, and the clearance to both walls along the whole rod.
@@ -473,8 +473,8 @@ def _node_chain(channel: Channel, pattern: Pattern, v: dict[str, float], segs: l
 
 @functools.lru_cache(maxsize=32)
 def _contact_integrator(wall, samples: int) -> ca.Function:
-    """The line-contact equations z = (u, theta, P) along s = L tau (DESIGN.md "General walls"),
-    written here from the wall's geometry, integrated by CVODES."""
+    """The line-contact equations z = (u, theta, P) along s = L tau (docs/model.md,
+    "Line contact on a general wall"), written here from the wall's geometry, integrated by CVODES."""
     z = ca.SX.sym("z", 3)
     p = ca.SX.sym("p", wall.n_params)
     mu, sw, L = ca.SX.sym("mu"), ca.SX.sym("sw"), ca.SX.sym("L")

@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for b in args.aspects:
             dl = abs(paths[f"b{b:g}"].meta["dl_max"] or 0)
             more = dl > base
-            # more room outwards for b > 1: inserts more, extracts less (docs/model.md)
+            # more room outwards for b > 1: inserts more, extracts less (docs/model.md, "Elliptic channel")
             expected = (b > 1) == (direction == "push") if b != 1 else None
             if expected is not None and more != expected:
                 failures.append(f"{direction} b = {b:g}: Delta_l_max {dl:.5f} vs circle {base:.5f}")

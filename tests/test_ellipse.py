@@ -110,7 +110,8 @@ def test_every_step_verified_with_invariants(paths) -> None:
 @pytest.mark.slow
 def test_line_contact_load_is_not_exponential(paths) -> None:
     """On the ellipse the sliding line contact's axial force does not follow the circle's capstan
-    law P_D = P_C exp(-mu dtheta): the normal load depends on the varying curvature (DESIGN.md)."""
+    law P_D = P_C exp(-mu dtheta): the normal load depends on the varying curvature (docs/model.md,
+    "Line contact on a general wall")."""
     lines = [
         r
         for r in paths["push-1.1"].results

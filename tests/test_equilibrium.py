@@ -1,6 +1,6 @@
 """The equilibrium NLP alone: closed forms, warm start, complementarity, failures.
 
-References are closed-form limits and physical invariants (house style point 13); the
+References are closed-form limits and physical invariants, never the code's own output; the
 comparison with the independent shooting baseline is in test_nlp_vs_shooting.py.
 """
 
@@ -34,7 +34,8 @@ DISC_TOL = 1e-7
 
 @pytest.mark.parametrize("ctrl", ["force", "displacement"])
 def test_zero_input_is_mid_radius_arc(ctrl):
-    """F_A = 0 (or Delta_l_A = 0): the mid-radius arc, M = -2/(1+eta), zero force (DESIGN.md)."""
+    """F_A = 0 (or Delta_l_A = 0): the mid-radius arc, M = -2/(1+eta), zero force (docs/model.md,
+    "Geometry")."""
     r = solve_equilibrium(PSI150, MU05, pattern=Pattern.free(), control=ctrl, value=0.0)
     assert r.success
     assert r["M_A"] == pytest.approx(-2 / 1.8, abs=DISC_TOL)
@@ -97,7 +98,8 @@ def test_frictionless_line_contact_symmetric(frictionless_cycle):
 
 @pytest.mark.parametrize("wall_mode", ["roll", "slide+"])
 def test_warm_start_at_converged_point_takes_at_most_one_iteration(friction_cycle, wall_mode):
-    """House style point 6: re-solving at a converged point with its primal-dual solution."""
+    """Warm start (docs/model.md, "Numerical method"): re-solving at a converged point with its
+    primal-dual solution."""
     r = next(
         x
         for x in friction_cycle.results

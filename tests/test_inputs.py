@@ -1,4 +1,4 @@
-"""Validation of the frozen input objects in elastica_nlp.inputs (house style point 2)."""
+"""Validation of the frozen input objects in elastica_nlp.inputs."""
 
 from __future__ import annotations
 

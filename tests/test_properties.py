@@ -6,7 +6,7 @@ an error is accepted only where it can say why no answer exists (or, for one doc
 limitation, why it cannot be reached), and the error says it:
 
 - ``unmodelled``: contact with both walls at once, or a second contact on one wall — patterns
-  the model does not have (docs/model.md, Known limitations);
+  the model does not have (docs/model.md, "Known limitations");
 - ``no_equilibrium``: a displacement input that asks, with B holding at every force, for a rod
   shorter than the taut string from A to B;
 - ValueError for the degenerate mu_B = cot(psi/2) in displacement control (Delta_l_B is not
@@ -15,9 +15,9 @@ limitation, why it cannot be reached), and the error says it:
   1000 in tension, whose message says where the clamp ratio stands against its limit.
 
 Answers are checked against closed forms that the code under test does not use to produce them:
-the threshold mu_B = cot(psi/2) for an immediate slip (the free rod's P_B/Q_B, DESIGN.md), the
-taut-string limit for "B holds at every force" (only possible in tension, only above it), and
-B at its friction limit where it slips.
+the threshold mu_B = cot(psi/2) for an immediate slip (the free rod's P_B/Q_B, docs/model.md,
+"Clamp B friction"), the taut-string limit for "B holds at every force" (only possible in tension,
+only above it), and B at its friction limit where it slips.
 
 CI runs a bounded, derandomised number of examples; a longer run on demand:
 ``ELASTICA_HYPOTHESIS_PROFILE=long python -m pytest tests/test_properties.py``.

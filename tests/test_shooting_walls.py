@@ -304,9 +304,9 @@ def test_frictionless_contact_is_symmetric_on_ellipse(contact: str, wall: str, a
     contact with u_D = -u_C, theta_D = -theta_C, R_C = R_D, s_C + s_D = s_B), M^2/2 - P is
     conserved from A to B and the rod stays inside the channel. A point contact has
     sw (M_C - kappa_w) < 0 (the rod bends away from the wall it touches; the contact becomes a
-    line where this reaches 0, DESIGN.md). A line contact has M = kappa_w at C and D, lies on the
-    wall, has the length w(u_D) - w(u_C) of the channel's own arc length, and carries
-    P = P_C + (kappa_w^2 - kappa_C^2)/2 with q > 0."""
+    line where this reaches 0, docs/model.md, "Point contact on a general wall"). A line contact
+    has M = kappa_w at C and D, lies on the wall, has the length w(u_D) - w(u_C) of the channel's
+    own arc length, and carries P = P_C + (kappa_w^2 - kappa_C^2)/2 with q > 0."""
     ch = _ellipse(aspect)
     f_a, guesses = SYMMETRIC[(contact, wall)]
     sol = shoot(

@@ -45,7 +45,8 @@ __all__ = [
 
 
 def load_channel(path: str | os.PathLike) -> Channel:
-    """Read a channel from a TOML file (``kind`` = circular, elliptic or centreline; see README)."""
+    """Read a channel from a TOML file (``kind`` = circular, elliptic or centreline; docs/guide.md,
+    "Channels")."""
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)

@@ -12,7 +12,8 @@ paper's circle). It supplies, in numpy and as CasADi SX expressions of its param
 - signed clearances and projections of points onto each wall.
 
 Channels with equal :meth:`Channel.family` share one built NLP; their differences are the numeric
-parameters (house style point 4). Channel kinds register themselves for :func:`channel_from_dict`.
+parameters, so that a problem is built once and re-solved (docs/model.md, "Numerical method").
+Channel kinds register themselves for :func:`channel_from_dict`.
 """
 
 from __future__ import annotations
@@ -181,9 +182,10 @@ class Channel(ABC):
     def clamp_threshold(self) -> float:
         """|P_B| / |Q_B| of the free rod while it is symmetric: clamp B slips at once below it.
 
-        With mirror-symmetric clamps the force in the free rod is parallel to AB (DESIGN.md), so the
-        ratio is the cotangent of the angle between clamp B's axis and the chord AB: cot(psi/2) on
-        the paper's circle (Liu & Chen 2012, Figs 9-11).
+        With mirror-symmetric clamps the force in the free rod is parallel to AB (docs/model.md,
+        "Reference state and clamp threshold"), so the ratio is the cotangent of the angle between
+        clamp B's axis and the chord AB: cot(psi/2) on the paper's circle (Liu & Chen 2012,
+        Figs 9-11).
         """
         a, b = self.clamp_a, self.clamp_b
         chord = math.atan2(b.y - a.y, b.x - a.x)
@@ -248,7 +250,8 @@ class Channel(ABC):
         sample's normal gives the sign, so the screened value is within h/2 of the clearance.
         Exact are: every point with d_s <= 4 h or whose nearest sample is next to a wall end, and
         every point screened within h of the smallest screened value of the others in its group
-        (the minimum is among them: docs/model.md, "Cost"), and the neighbours of those.
+        (the minimum is among them: docs/model.md, "Clearances on a general wall"), and the
+        neighbours of those.
         """
         q = np.stack([np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float))])
         tree, _, pts, nrm, h = self._screen(side)

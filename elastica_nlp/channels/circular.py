@@ -160,7 +160,7 @@ class CircularChannel(Channel):
 
     @property
     def clamp_threshold(self) -> float:
-        """cot(psi/2): the free rod's |P_B|/|Q_B| (DESIGN.md; Figs 9-11)."""
+        """cot(psi/2): the free rod's |P_B|/|Q_B| (docs/model.md, "Clamp B friction"; Figs 9-11)."""
         return 1.0 / math.tan(self.psi / 2)
 
     def wall_point(self, phi: float, wall: Wall) -> tuple[float, float]:

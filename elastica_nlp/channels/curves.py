@@ -391,7 +391,7 @@ class ParametricChannel(CurveChannel):
     clamp_a, clamp_b : (x, y, theta)
         Clamp poses [-, -, rad]; theta is the direction of travel (B's must mirror A's about AB).
 
-    See README.md ("Your own channel") for a worked example.
+    See docs/guide.md, "Channels" for a worked example.
     """
 
     kind = "parametric"

@@ -282,7 +282,8 @@ class CurveWall(WallCurve):
     def line_law(self, b, seg: dict, *, sw: float, n1, thC, u_C, W_C: dict, mu, R_D) -> dict:
         # Along the contact (s from C): du/ds = 1/|r'|, theta' = kappa_w, and from n' = -f with
         # M = kappa_w, Q = -kappa_w': q = -sw (kappa_w'' + P kappa_w) and
-        # dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w' (DESIGN.md "General walls").
+        # dP/ds = mu sw (kappa_w'' + P kappa_w) + kappa_w kappa_w' (docs/model.md, "Line contact on a
+        # general wall").
         L, Z = seg["L"], seg["Z"]
         N = b.N
         Q_L = -ca.dot(n1, _nr(thC))
@@ -290,9 +291,13 @@ class CurveWall(WallCurve):
         R_C = sw * (-W_C["dkappa"] - Q_L)  # the shear jumps from Q_L to -kappa_w'(C)
         T_C = mu * R_C
         P_CR = P_L - T_C
+        # the contact starts at C with P(C+) = P(C-) - mu R_C (eq. 27-28 on any wall; docs/model.md,
+        # "Line contact on a general wall")
         b.eq("line_C", Z[:, 0] - ca.vertcat(u_C, thC, P_CR))
         step = self._contact_interval(b.disc.substeps)
         for i in range(N):
+            # the law along the contact, eq. (29)-(33) on any wall (docs/model.md, "Line contact on a
+            # general wall"), by RK4 multiple shooting
             b.eq("ode_CD", Z[:, i + 1] - step(Z[:, i], b.pc_vec, mu, sw, L / N))
         u_D, thD, P_DL = Z[0, N], Z[1, N], Z[2, N]
         WD = self.sx(u_D, b.pc_vec)
@@ -374,7 +379,7 @@ class ArcWall(WallCurve):
     angle phi is W(phi) = O + rho (-sin phi, cos phi) (eq. 16-17, 39-40); so at a tangential contact
     the wall parameter *is* the rod's angle theta_C (eq. 42) and no extra unknown is needed. The
     curvature is -1/rho (clockwise), its derivatives vanish, and the forward arc length is
-    w = -rho phi (docs/model.md).
+    w = -rho phi (docs/model.md, "Geometry").
 
     ``centre(p)``, ``rho(p)`` give the centre and radius from the channel parameters (SX or float).
     """
