@@ -37,6 +37,7 @@ __all__ = [
     "parse_json",
     "read_json",
     "read_jsonl",
+    "read_text",
     "read_toml",
     "parse_decimal",
     "check_depth",
@@ -69,6 +70,8 @@ def read_data(path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MA
         raise DataFileError(f"{where} is a folder, not a file") from None
     except OSError as exc:
         raise DataFileError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    except ValueError:  # a NUL character in the path: no file can have that name
+        raise DataFileError(f"{where} cannot be read: its name holds a NUL character") from None
     try:
         st = os.fstat(fd)
         if stat.S_ISDIR(st.st_mode):
@@ -95,23 +98,42 @@ def read_data(path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MA
         os.close(fd)
 
 
+def _path(link: tuple | None) -> str:
+    """``points[3][1]`` or ``arc.radius`` from the chain (parent, key) built by :func:`check_depth`."""
+    keys = []
+    while link is not None:
+        link, key = link
+        keys.append(key)
+    text = ""
+    for key in reversed(keys):
+        text += f"[{key}]" if isinstance(key, int) else (f".{key}" if text else str(key))
+    return text
+
+
 def check_depth(obj: object, where: str, limit: int = MAX_DEPTH) -> None:
     """Refuse a structure nested more than ``limit`` deep, or holding a non-finite float or an
-    integer of more than :data:`MAX_INT_DIGITS` digits (iteratively: no recursion limit is hit)."""
-    stack = [(obj, 1)]
+    integer of more than :data:`MAX_INT_DIGITS` digits (iteratively: no recursion limit is hit).
+    The message names the key of the offending value (``points[3][1]``)."""
+    stack: list[tuple[object, int, tuple | None]] = [(obj, 1, None)]
     while stack:
-        value, depth = stack.pop()
-        items = value.values() if isinstance(value, dict) else value
+        value, depth, link = stack.pop()
+        items = value.items() if isinstance(value, dict) else enumerate(value)  # type: ignore[arg-type]
         if depth > limit:
             raise DataFileError(f"{where}: nested more than {limit} levels deep")
-        for v in items:
+        for k, v in items:
             if isinstance(v, (dict, list)):
-                stack.append((v, depth + 1))
+                stack.append((v, depth + 1, (link, k)))
             elif isinstance(v, float):
                 if not math.isfinite(v):
-                    raise DataFileError(f"{where}: a number out of range (it overflows to infinity)")
+                    raise DataFileError(
+                        f"{where}: a number out of range (it overflows to infinity) at {_path((link, k))}"
+                    )
+            elif isinstance(v, _Refused):
+                raise DataFileError(f"{where}: {v.problem} at {_path((link, k))}")
             elif isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 66:
-                raise DataFileError(f"{where}: an integer of more than {MAX_INT_DIGITS} digits")
+                raise DataFileError(
+                    f"{where}: an integer of more than {MAX_INT_DIGITS} digits at {_path((link, k))}"
+                )
 
 
 def _no_duplicates(where: str):
@@ -126,21 +148,25 @@ def _no_duplicates(where: str):
     return hook
 
 
-def _constant(where: str):
-    def hook(name: str) -> float:
-        raise DataFileError(f"{where}: {name} is not a number JSON allows (write a finite number)")
+class _Refused:
+    """A JSON value the strict reader refuses (NaN, an over-long integer), left in its place while
+    the text is parsed so that :func:`check_depth` can name its key in the message."""
 
-    return hook
+    __slots__ = ("problem",)
+
+    def __init__(self, problem: str) -> None:
+        self.problem = problem
 
 
-def _integer(where: str):
-    def hook(text: str) -> int:
-        digits = len(text.lstrip("-"))
-        if digits > MAX_INT_DIGITS:
-            raise DataFileError(f"{where}: an integer of {digits} digits (at most {MAX_INT_DIGITS})")
-        return int(text)
+def _constant(name: str) -> _Refused:
+    return _Refused(f"{name} is not a number JSON allows (write a finite number)")
 
-    return hook
+
+def _integer(text: str) -> int | _Refused:
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        return _Refused(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})")
+    return int(text)
 
 
 def parse_json(text: str | bytes, where: str) -> object:
@@ -156,8 +182,8 @@ def parse_json(text: str | bytes, where: str) -> object:
         value = json.loads(
             text,
             object_pairs_hook=_no_duplicates(where),
-            parse_constant=_constant(where),
-            parse_int=_integer(where),
+            parse_constant=_constant,
+            parse_int=_integer,
         )
     except json.JSONDecodeError as exc:
         raise DataFileError(
@@ -167,6 +193,8 @@ def parse_json(text: str | bytes, where: str) -> object:
         raise DataFileError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
     if isinstance(value, float) and not math.isfinite(value):
         raise DataFileError(f"{where}: a number out of range (it overflows to infinity)")
+    if isinstance(value, _Refused):
+        raise DataFileError(f"{where}: {value.problem}")
     if isinstance(value, (dict, list)):
         check_depth(value, where)
     return value
@@ -190,6 +218,20 @@ def read_jsonl(
     return values, end, end < len(data)
 
 
+def read_text(
+    path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MAX_BYTES, bom: bool = False
+) -> str:
+    """The UTF-8 text of the file ``path`` (``bom``: a leading byte-order mark, as spreadsheets
+    write it, is dropped); a file that is not UTF-8 is a :class:`DataFileError` naming the byte."""
+    data = read_data(path, what, max_bytes=max_bytes)
+    try:
+        return data.decode("utf-8-sig" if bom else "utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(
+            f"{what} {_where(path)}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at {exc.start})"
+        ) from None
+
+
 def read_toml(path: str | os.PathLike, what: str, *, max_bytes: int = 4 * 2**20) -> dict:
     """The table in a TOML file (integers and nesting bounded as for JSON)."""
     try:
@@ -198,21 +240,17 @@ def read_toml(path: str | os.PathLike, what: str, *, max_bytes: int = 4 * 2**20)
         import tomli as tomllib  # type: ignore[no-redef]
 
     where = f"{what} {_where(path)}"
-    data = read_data(path, what, max_bytes=max_bytes)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise DataFileError(
-            f"{where}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at {exc.start})"
-        ) from None
+    text = read_text(path, what, max_bytes=max_bytes)
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(f"{where}: not valid TOML ({exc})") from None
+        raise DataFileError(f"{where}: not valid TOML ({' '.join(str(exc).split())})") from None
     except RecursionError:
         raise DataFileError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
-    except ValueError as exc:  # e.g. Python's limit on the digits of an integer
-        raise DataFileError(f"{where}: {str(exc).splitlines()[0]}") from None
+    except ValueError:
+        # the one ValueError tomllib does not wrap: Python's limit on the digits of a decimal
+        # integer (sys.get_int_max_str_digits(), 4300 by default)
+        raise DataFileError(f"{where}: an integer of more than {MAX_INT_DIGITS} digits") from None
     check_depth(table, where)
     return table
 
