@@ -30,18 +30,53 @@ __all__ = [
     "check_bool",
     "check_file_path",
     "describe",
+    "plain",
+    "shown",
 ]
 
 T = TypeVar("T")
 E = TypeVar("E", bound=Enum)
 
 
-def describe(value: object, width: int = 60) -> str:
-    """A short description of a received value for error messages: its type and its repr."""
-    text = repr(value)
+def plain(v):
+    """A numpy scalar as the Python number it holds (``np.float64(0.5)`` -> ``0.5``), else ``v``."""
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return float(v)
+    if isinstance(v, np.complexfloating):
+        return complex(v)
+    if isinstance(v, np.str_):
+        return str(v)
+    return v
+
+
+def shown(value: object, width: int = 60) -> str:
+    """A received value as an error message shows it: one line, at most ``width`` characters, numbers
+    plain (``0.5``, never ``np.float64(0.5)``), an array by its shape rather than its entries."""
+    if isinstance(value, np.ndarray) and value.ndim > 0:
+        return f"an array of shape {value.shape}"
+    value = plain(value.item() if isinstance(value, np.ndarray) else value)
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        # its size says enough (the repr of a huge int is slow, and refused beyond 4300 digits)
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # a huge int or a deep nesting inside a container
+        return f"a {type(value).__name__} too large to show"
+    if "\n" in text:  # a multi-line repr (of a user's object)
+        text = " ".join(text.split())
     if len(text) > width:
         text = text[: width - 3] + "..."
-    return f"{type(value).__name__} {text}"
+    return text
+
+
+def describe(value: object, width: int = 60) -> str:
+    """A short description of a received value for error messages: its type and what :func:`shown`
+    shows of it."""
+    return f"{type(value).__name__} {shown(value, width)}"
 
 
 def _is_bool(value: object) -> bool:
@@ -55,15 +90,15 @@ def check_finite(name: str, value: object, unit: str = "dimensionless") -> float
     strings, ``None`` and sequences are not.
     """
     if _is_bool(value) or isinstance(value, (str, bytes)) or not hasattr(value, "__float__"):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {shown(value)}")
     if isinstance(value, np.ndarray) and value.ndim != 0:
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {shown(value)}")
     if isinstance(value, (complex, np.complexfloating)):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}")
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {shown(value)}")
     try:
         v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number [{unit}], got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond 1.8e308
+        raise ValueError(f"{name} must be a finite real number [{unit}], got {shown(value)}") from None
     if not math.isfinite(v):
         raise ValueError(f"{name} must be a finite real number [{unit}], got {v!r}")
     return v
@@ -85,14 +120,14 @@ def check_count(name: str, value: object, lo: int, hi: int | None = None, *, why
     """
     rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
     if _is_bool(value):
-        raise ValueError(f"{name} must be an integer {rng} [count], got {value!r}")
+        raise ValueError(f"{name} must be an integer {rng} [count], got {shown(value)}")
     try:
         v = operator.index(value)  # type: ignore[arg-type]
     except TypeError:
-        raise ValueError(f"{name} must be an integer {rng} [count], got {value!r}") from None
+        raise ValueError(f"{name} must be an integer {rng} [count], got {shown(value)}") from None
     if v < lo or (hi is not None and v > hi):
         tail = f": {why}" if why and hi is not None and v > hi else ""
-        raise ValueError(f"{name} must be an integer {rng} [count], got {v!r}{tail}")
+        raise ValueError(f"{name} must be an integer {rng} [count], got {shown(v)}{tail}")
     return int(v)
 
 
@@ -122,7 +157,7 @@ def check_enum(name: str, value: object, enum: type[E]) -> E:
             return enum(value)
         except ValueError:
             pass
-    raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    raise ValueError(f"{name} must be one of {choices}, got {shown(value)}")
 
 
 def check_callable(name: str, value: object) -> Any:

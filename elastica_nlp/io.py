@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import check_file_path
+from ._validate import check_file_path, plain
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "write_csv", "write_json", "clean", "plain"]
 
@@ -64,17 +64,6 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically, as :func:`atomic_write_bytes`."""
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def plain(v):
-    """A numpy scalar as the Python number it holds (``np.float64(0.5)`` -> ``0.5``), else ``v``."""
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    return v
 
 
 def clean(obj):

@@ -127,7 +127,7 @@ class ReproduceSettings:
         if not mu_max > MU_MAX_MIN:
             raise ValueError(
                 f"mu_max must exceed cot(60 deg) = {MU_MAX_MIN:.5f} [-] (the threshold mu_B of the "
-                f"psi = 120 deg curve of Fig. 9), got {self.mu_max!r}"
+                f"psi = 120 deg curve of Fig. 9), got {mu_max!r}"
             )
         for name, unit in (
             ("dF", "EI/r_o^2"),

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from elastica_nlp._validate import check_finite, check_positive, describe
+from elastica_nlp._validate import check_finite, check_positive, describe, shown
 from elastica_nlp.inputs import CircularChannel
 from elastica_nlp.io import write_csv
 
@@ -64,9 +64,11 @@ def _scaled(name: str, value: Any, factor: float, unit: str) -> Any:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of finite real numbers [{unit}], got {value!r}") from None
+        raise ValueError(
+            f"{name} must be an array of finite real numbers [{unit}], got {shown(value)}"
+        ) from None
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be an array of finite real numbers [{unit}], got {value!r}")
+        raise ValueError(f"{name} must be an array of finite real numbers [{unit}], got {shown(value)}")
     return arr * factor
 
 
