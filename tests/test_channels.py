@@ -269,9 +269,9 @@ def test_bad_toml_files(tmp_path, text: str, match: str) -> None:
 def test_binary_and_missing_toml(tmp_path) -> None:
     path = tmp_path / "c.toml"
     path.write_bytes(b"\x89PNG\r\n\x00\xff")
-    with pytest.raises(ChannelError, match="not valid TOML"):
+    with pytest.raises(ChannelError, match=r"not UTF-8 text \(byte 0x89 at 0\)"):
         load_channel(path)
-    with pytest.raises(ChannelError, match="cannot be read"):
+    with pytest.raises(ChannelError, match="absent.toml' does not exist"):
         load_channel(tmp_path / "absent.toml")
     with pytest.raises(ChannelError, match="kind"):
         channel_from_dict({"psi_deg": 150})

@@ -13,17 +13,12 @@ points) and :class:`ParametricChannel` (a user's own walls). :func:`load_channel
 from __future__ import annotations
 
 import os
-import sys
 
+from ..datafile import DataFileError, read_toml
 from .base import Channel, ChannelError, ClampPose, channel_from_dict
 from .circular import CircularChannel
 from .curves import CentrelineChannel, CurveChannel, EllipticChannel, ParametricChannel
 from .walls import ArcWall, CurveWall, Wall, WallCurve, WallGeometry
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = [
     "ArcWall",
@@ -41,19 +36,34 @@ __all__ = [
     "WallGeometry",
     "channel_from_dict",
     "load_channel",
+    "MAX_CHANNEL_FILE_BYTES",
 ]
 
 
+#: largest channel file read [bytes] (a centreline of the most points a description may have,
+#: :data:`~elastica_nlp.channels.fields.MAX_ROWS`, takes about 0.5 MB)
+MAX_CHANNEL_FILE_BYTES = 4 * 2**20
+
+
 def load_channel(path: str | os.PathLike) -> Channel:
-    """Read a channel from a TOML file (``kind`` = circular, elliptic or centreline; see README)."""
+    """Read a channel from a TOML file (``kind`` = circular, elliptic or centreline; see README).
+
+    The file is data (:mod:`elastica_nlp.datafile`): at most :data:`MAX_CHANNEL_FILE_BYTES`, strict
+    TOML (integers of at most 20 digits, nesting at most 32 deep), its values checked for their
+    types and shapes (:mod:`elastica_nlp.channels.fields`) before the channel is built.
+
+    Raises
+    ------
+    ChannelError
+        One line naming the file and what is wrong with it (the key, or the line and column of
+        a TOML syntax error); nothing is written.
+    """
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ChannelError(f"channel file {str(path)!r} cannot be read: {exc.strerror or exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ChannelError(f"channel file {str(path)!r} is not valid TOML: {exc}") from None
+        data = read_toml(path, "channel file", max_bytes=MAX_CHANNEL_FILE_BYTES)
+    except DataFileError as exc:
+        raise ChannelError(str(exc)) from None
     try:
         return channel_from_dict(data)
     except ValueError as exc:
-        raise ChannelError(f"channel file {str(path)!r}: {exc}") from None
+        # a constructor's message (scipy's can run over several lines) on the file's line
+        raise ChannelError(f"channel file {os.fspath(path)!r}: {' '.join(str(exc).split())}") from None

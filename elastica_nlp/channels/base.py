@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 from typing import ClassVar, NamedTuple
 
 import casadi as ca
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._validate import describe, shown
 from .walls import Wall, WallCurve, WallGeometry, side_normal
 
 __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
@@ -44,12 +45,25 @@ def register(cls: type[Channel]) -> type[Channel]:
 
 
 def channel_from_dict(d: dict) -> Channel:
-    """The channel described by ``d`` (``d["kind"]`` names the class; see each class's ``from_dict``)."""
-    if not isinstance(d, dict) or "kind" not in d:
-        raise ChannelError(f"a channel description needs a 'kind' key, got {d!r}")
+    """The channel described by ``d`` (``d["kind"]`` names the class; see each class's ``from_dict``).
+
+    Raises
+    ------
+    ChannelError
+        ``d`` is not a table with a ``kind`` naming a registered channel, or the class's
+        ``from_dict`` refuses the rest (one line naming the key).
+    """
+    kinds = ", ".join(sorted(_REGISTRY))
+    if not isinstance(d, Mapping):
+        raise ChannelError(f"a channel description must be a table with a 'kind' key, got {describe(d)}")
+    if "kind" not in d:
+        keys = ", ".join(sorted(map(str, d))) or "none"
+        raise ChannelError(f"a channel description needs a 'kind' key (one of {kinds}), got keys {keys}")
     kind = d["kind"]
+    if not isinstance(kind, str):
+        raise ChannelError(f"the channel kind must be a string, one of {kinds}; got {describe(kind)}")
     if kind not in _REGISTRY:
-        raise ChannelError(f"unknown channel kind {kind!r} (expected one of {', '.join(sorted(_REGISTRY))})")
+        raise ChannelError(f"unknown channel kind {shown(kind)} (expected one of {kinds})")
     return _REGISTRY[kind].from_dict(d)
 
 

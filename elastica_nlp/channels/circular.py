@@ -16,7 +16,8 @@ import casadi as ca
 import numpy as np
 
 from .._validate import check_range as _check_range
-from .base import Channel, ChannelError, ClampPose, parabola_vertex, register
+from .base import Channel, ClampPose, parabola_vertex, register
+from .fields import check_keys, number
 from .walls import ArcWall, Wall
 
 __all__ = ["CircularChannel", "PSI_RANGE_REASON"]
@@ -98,15 +99,11 @@ class CircularChannel(Channel):
 
     @classmethod
     def from_dict(cls, d: dict) -> CircularChannel:
-        extra = set(d) - {"kind", "psi_deg", "eta"}
-        if extra:
-            raise ChannelError(
-                f"a circular channel takes psi_deg and eta, got also {', '.join(sorted(extra))}"
-            )
-        missing = {"psi_deg", "eta"} - set(d)
-        if missing:
-            raise ChannelError(f"a circular channel needs {', '.join(sorted(missing))}")
-        return cls.from_degrees(d["psi_deg"], d["eta"])
+        """Build from ``{"kind": "circular", "psi_deg": [deg], "eta": [-]}`` (:meth:`to_dict`)."""
+        check_keys(d, "circular", required={"psi_deg", "eta"})
+        return cls.from_degrees(
+            number("psi_deg", d["psi_deg"], "deg"), number("eta", d["eta"], "dimensionless, r_i/r_o")
+        )
 
     @property
     def label(self) -> str:

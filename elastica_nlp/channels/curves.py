@@ -9,14 +9,15 @@ mirror images about the chord AB (checked on construction).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
-from .._validate import check_finite
+from .._validate import check_finite, shown
 from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
+from .fields import check_keys, number, pairs, table
 from .walls import CurveWall, Wall
 
 __all__ = ["CurveChannel", "EllipticChannel", "CentrelineChannel", "ParametricChannel"]
@@ -154,8 +155,13 @@ class EllipticChannel(CurveChannel):
 
     @classmethod
     def from_dict(cls, d: dict) -> EllipticChannel:
-        _keys(d, "elliptic", required={"psi_deg", "eta"}, optional={"aspect"})
-        return cls(d["psi_deg"], d["eta"], d.get("aspect", 1.0))
+        """Build from ``{"kind": "elliptic", "psi_deg": [deg], "eta": [-], "aspect": [-] (default 1)}``."""
+        check_keys(d, "elliptic", required={"psi_deg", "eta"}, optional={"aspect"})
+        return cls(
+            number("psi_deg", d["psi_deg"], "deg"),
+            number("eta", d["eta"], "dimensionless, inner/outer semi-axis"),
+            number("aspect", d.get("aspect", 1.0), "dimensionless, vertical/horizontal semi-axis"),
+        )
 
     def __repr__(self) -> str:
         return f"EllipticChannel(psi_deg={self.psi_deg!r}, eta={self.eta!r}, aspect={self.aspect!r})"
@@ -209,7 +215,7 @@ class CentrelineChannel(CurveChannel):
     ) -> None:
         u0, u1 = (check_finite("u_range", v) for v in u_range)
         if not u0 < u1:
-            raise ChannelError(f"u_range must be increasing, got {u_range!r}")
+            raise ChannelError(f"u_range must be increasing, got {shown(u_range)}")
         h = _as_callable(half_width, "half_width")
         self._description = description
         self._centreline = centreline
@@ -356,14 +362,33 @@ class CentrelineChannel(CurveChannel):
 
     @classmethod
     def from_dict(cls, d: dict) -> CentrelineChannel:
+        """Build from :meth:`to_dict`'s description: ``arc = {psi_deg, radius}``, ``half_width``
+        and an optional ``narrowing = {at, depth, length}`` (:meth:`arc`), or ``points`` (n pairs
+        [x, y]), ``half_width`` (a number or pairs [t, h]) and an optional ``smoothing``
+        (:meth:`from_points`). The types and shapes are checked here (:mod:`.fields`), the values
+        by the constructors."""
         if "arc" in d:
-            _keys(d, "centreline", required={"arc", "half_width"}, optional={"narrowing"})
-            arc = d["arc"]
-            if not isinstance(arc, dict) or set(arc) != {"psi_deg", "radius"}:
-                raise ChannelError(f"centreline 'arc' must be a table with psi_deg and radius, got {arc!r}")
-            return cls.arc(arc["psi_deg"], arc["radius"], d["half_width"], narrowing=d.get("narrowing"))
-        _keys(d, "centreline", required={"points", "half_width"}, optional={"smoothing"})
-        return cls.from_points(d["points"], d["half_width"], smoothing=d.get("smoothing", 0.0))
+            check_keys(d, "centreline", required={"arc", "half_width"}, optional={"narrowing"})
+            arc = table("centreline 'arc'", d["arc"], ("psi_deg", "radius"))
+            narrowing = d.get("narrowing")
+            if narrowing is not None:
+                n = table("narrowing", narrowing, ("at", "depth", "length"))
+                narrowing = {k: number(f"narrowing.{k}", n[k], u) for k, u in _NARROWING_UNITS.items()}
+            return cls.arc(
+                number("arc.psi_deg", arc["psi_deg"], "deg"),
+                number("arc.radius", arc["radius"], "dimensionless"),
+                number("half_width", d["half_width"], "dimensionless"),
+                narrowing=narrowing,
+            )
+        check_keys(d, "centreline", required={"points", "half_width"}, optional={"smoothing"})
+        points = pairs("points", d["points"], "x, y", "dimensionless", least=6)
+        h = d["half_width"]
+        if isinstance(h, (str, bytes, Mapping)) or not isinstance(h, (Sequence, np.ndarray)):
+            half_width: float | np.ndarray = number("half_width", h, "dimensionless")
+        else:
+            half_width = pairs("half_width", h, "t, h", "fraction of the chord, dimensionless", least=2)
+        smoothing = number("smoothing", d.get("smoothing", 0.0), "dimensionless, of splprep")
+        return cls.from_points(points, half_width, smoothing=smoothing)
 
     @property
     def label(self) -> str:
@@ -429,17 +454,6 @@ class ParametricChannel(CurveChannel):
 
 
 # -- helpers ---------------------------------------------------------------------------------------
-def _keys(d: dict, kind: str, *, required: set, optional: set = frozenset()) -> None:
-    keys = set(d) - {"kind"}
-    missing = required - keys
-    if missing:
-        raise ChannelError(f"a {kind} channel needs {', '.join(sorted(missing))}")
-    extra = keys - required - optional
-    if extra:
-        allowed = ", ".join(sorted(required | optional))
-        raise ChannelError(f"a {kind} channel takes {allowed}; unknown {', '.join(sorted(extra))}")
-
-
 def _as_callable(h: float | Callable, name: str) -> Callable:
     if callable(h):
         return h
@@ -473,9 +487,12 @@ def _pose(c: ca.Function, u: float) -> ClampPose:
     return ClampPose(float(pos[0]), float(pos[1]), math.atan2(d[1], d[0]))
 
 
+#: the unit of each entry of a narrowing
+_NARROWING_UNITS = {"at": "fraction of psi/2", "depth": "fraction of the half-width", "length": "rad"}
+
+
 def _narrowing(n: dict) -> tuple[float, float, float]:
-    if not isinstance(n, dict) or set(n) != {"at", "depth", "length"}:
-        raise ChannelError(f"narrowing must be a table with at, depth and length, got {n!r}")
+    table("narrowing", n, ("at", "depth", "length"))
     at = _check_range("narrowing.at", n["at"], -1.0, 1.0, "fraction of psi/2", lo_open=False, hi_open=False)
     depth = _check_range("narrowing.depth", n["depth"], 0.0, 1.0, "fraction of the half-width", lo_open=False)
     length = _check_range("narrowing.length", n["length"], 0.0, math.inf, "rad")
