@@ -64,6 +64,7 @@ from .cli_units import (
 )
 from .commands import CommandResult, run_cycle, run_max_insertion, run_sinusoid
 from .config import load_config
+from .datafile import DataFileError
 from .equilibrium import EquilibriumError
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
 from .interrupt import deferred_interrupts
@@ -678,7 +679,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         with deferred_interrupts():  # Ctrl-C stops between steps, never inside a solve
             return args.func(args, mode)
     except ValueError as exc:
-        print(f"{PROG}: error: {_one_line(_with_source(str(exc), args))}", file=sys.stderr)
+        # a bad file's message names the file and the key: no option to blame
+        msg = str(exc) if isinstance(exc, DataFileError) else _with_source(str(exc), args)
+        print(f"{PROG}: error: {_one_line(msg)}", file=sys.stderr)
         return 2
     except (StepperError, EquilibriumError) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)

@@ -10,12 +10,12 @@ Every key is checked for its name and type here; the ranges are checked by the i
 
 from __future__ import annotations
 
-import json
-import math
 import os
-from pathlib import Path
 
-__all__ = ["CONFIG_KEYS", "load_config"]
+from ._validate import shown
+from .datafile import DataFileError, read_json
+
+__all__ = ["CONFIG_KEYS", "MAX_CONFIG_BYTES", "load_config"]
 
 #: key -> (type, unit) accepted in a configuration file
 CONFIG_KEYS: dict[str, tuple[type, str]] = {
@@ -47,35 +47,34 @@ CONFIG_KEYS: dict[str, tuple[type, str]] = {
 
 _KIND_NAMES = {float: "a number", int: "an integer", str: "a string"}
 
+#: largest configuration file read [bytes] (one holds a few dozen short entries)
+MAX_CONFIG_BYTES = 2**20
+#: longest string value [characters] (a path of a channel file)
+MAX_STRING = 4096
+
 
 def load_config(path: str | os.PathLike) -> dict:
-    """Read and type-check a JSON configuration file; raise ``ValueError`` naming file and key."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"config file {str(p)!r} cannot be read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ValueError(
-            f"config file {str(p)!r} is not a JSON text file (not UTF-8: byte {exc.object[exc.start]:#04x} "
-            f"at offset {exc.start})"
-        ) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(
-            f"config file {str(p)!r} is not valid JSON: {exc.msg} at line {exc.lineno}"
-        ) from None
+    """Read and type-check a JSON configuration file.
+
+    The file is data (:mod:`elastica_nlp.datafile`): at most :data:`MAX_CONFIG_BYTES`, strict JSON
+    (no NaN, no key twice, integers of at most 20 digits, nesting at most 32 deep), one object
+    whose keys are among :data:`CONFIG_KEYS`, each of the type given there (strings of at most
+    :data:`MAX_STRING` characters). Numbers come back as floats, counts as ints.
+
+    Raises
+    ------
+    DataFileError
+        (a ``ValueError``) one line naming the file and the key; nothing is written.
+    """
+    where = f"config file {os.fspath(path)!r}"
+    data = read_json(path, "config file", max_bytes=MAX_CONFIG_BYTES)
     if not isinstance(data, dict):
-        raise ValueError(
-            f"config file {str(p)!r} must hold a JSON object {{key: value}}, got {type(data).__name__}"
-        )
+        raise DataFileError(f"{where} must hold a JSON object {{key: value}}, got {_received(data)}")
     out = {}
     for key, value in data.items():
         if key not in CONFIG_KEYS:
-            raise ValueError(
-                f"config file {str(p)!r}: unknown key {key!r} "
-                f"(expected one of {', '.join(sorted(CONFIG_KEYS))})"
+            raise DataFileError(
+                f"{where}: unknown key {shown(key)} (expected one of {', '.join(sorted(CONFIG_KEYS))})"
             )
         kind, unit = CONFIG_KEYS[key]
         ok = (
@@ -84,12 +83,21 @@ def load_config(path: str | os.PathLike) -> dict:
             or (kind is str and isinstance(value, str))
         )
         if not ok:
-            raise ValueError(
-                f"config file {str(p)!r}: {key} must be {_KIND_NAMES[kind]} [{unit}], got {value!r}"
+            raise DataFileError(
+                f"{where}: {key} must be {_KIND_NAMES[kind]} [{unit}], got {_received(value)}"
             )
-        if kind is float and not math.isfinite(value):
-            raise ValueError(f"config file {str(p)!r}: {key} must be finite [{unit}], got {value!r}")
+        if kind is str and len(value) > MAX_STRING:
+            raise DataFileError(f"{where}: {key} must be at most {MAX_STRING} characters, got {len(value)}")
         if key == "direction" and value not in ("push", "pull"):
-            raise ValueError(f"config file {str(p)!r}: direction must be 'push' or 'pull', got {value!r}")
+            raise DataFileError(f"{where}: direction must be 'push' or 'pull', got {shown(value)}")
+        # finite: the strict reader refuses NaN and numbers beyond the float range
         out[key] = float(value) if kind is float else value
     return out
+
+
+def _received(value: object) -> str:
+    """A parsed JSON value as messages show it: its JSON type and (short) its value."""
+    if value is None:
+        return "null"
+    names = {dict: "an object", list: "an array", str: "a string", bool: "a boolean"}
+    return f"{names.get(type(value), 'a number')} {shown(value)}"

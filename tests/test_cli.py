@@ -325,7 +325,7 @@ def test_binary_config_is_named(tmp_path, capsys, monkeypatch):
     cfg.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff")
     rc, _, err = run(capsys, "cycle", "--config", str(cfg), "-q")
     assert rc == 2
-    want = f"config file {str(cfg)!r} is not a JSON text file (not UTF-8: byte 0x89 at offset 0)"
+    want = f"config file {str(cfg)!r}: not UTF-8 text (byte 0x89 at 0)"
     assert err.strip() == f"elastica-nlp: error: {want}"
 
 

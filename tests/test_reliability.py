@@ -11,6 +11,7 @@ import pytest
 from elastica_nlp import CircularChannel, Friction, Stepper, StepperError, max_insertion
 from elastica_nlp.cli import main
 from elastica_nlp.config import load_config
+from elastica_nlp.datafile import DataFileError
 from elastica_nlp.io import atomic_write_text, write_csv, write_json
 from elastica_nlp.paths import displacement_history
 from elastica_nlp.sweep import grid_cases, sweep_max_insertion
@@ -58,7 +59,7 @@ def test_bad_config_is_one_clear_line(tmp_path, capsys, content, match):
 
 
 def test_missing_config(tmp_path):
-    with pytest.raises(ValueError, match="cannot be read"):
+    with pytest.raises(DataFileError, match="absent.json' does not exist"):
         load_config(tmp_path / "absent.json")
 
 
