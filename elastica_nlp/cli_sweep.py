@@ -33,6 +33,7 @@ import os
 import time
 from pathlib import Path
 
+from .cases_file import read_cases, source_of
 from .cli_units import add_si_input, add_si_options, apply_si_geometry, physical_setup, resolve_si_inputs
 from .commands import run_sweep
 from .inputs import Discretisation
@@ -42,7 +43,6 @@ from .sensitivity import DEFAULT_PARAMETERS, PARAMETER_UNITS
 from .sweep import (
     CASE_KEYS,
     SweepRun,
-    _channel_of,
     columns,
     grid_cases,
     normalise_cases,
@@ -136,44 +136,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 # -- cases ---------------------------------------------------------------------------------------------
-def _cases_file(path: Path) -> list[dict]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"cases file {str(path)!r} cannot be read: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"cases file {str(path)!r} is not valid JSON: {exc}") from None
-    if not isinstance(data, list) or not all(isinstance(c, dict) for c in data) or not data:
-        raise ValueError(f"cases file {str(path)!r} must hold a non-empty JSON list of objects")
-    out = []
-    for c in data:
-        c = dict(c)
-        if isinstance(c.get("channel"), str) and not os.path.isabs(c["channel"]):
-            c["channel"] = str(path.parent / c["channel"])
-        out.append(c)
-    return out
-
-
-def _raw_cases(args: argparse.Namespace) -> list[dict]:
+def _raw_cases(args: argparse.Namespace) -> tuple[list[dict], str | None]:
+    """The cases of the command line, and the cases file they come from (None: the value options)."""
     values = {k: getattr(args, k) for k in CASE_KEYS if getattr(args, k) is not None}
     if args.cases is not None:
         if values or args.zip:
             given = ", ".join(_VALUE_OPTIONS[k][0] for k in values) or "--zip"
             raise ValueError(f"give the cases either with --cases FILE.json or with value options ({given})")
-        return _cases_file(args.cases)
-    return zip_cases(**values) if args.zip else grid_cases(**values)
+        return read_cases(args.cases), source_of(args.cases)
+    return (zip_cases(**values) if args.zip else grid_cases(**values)), None
 
 
-def _etas(raw: list[dict]) -> list[float] | None:
-    """The radius ratios of the cases' channels (None if some channel has none)."""
-    etas = []
-    for i, c in enumerate(raw):
-        ch, _ = _channel_of(c, f"cases[{i}]")
-        eta = getattr(ch, "eta", None)
-        if eta is None:
-            return None
-        etas.append(float(eta))
-    return sorted(set(etas))
+def _etas(canon: list[dict]) -> list[float] | None:
+    """The radius ratios of the (normalised) cases' channels (None if some channel has none)."""
+    etas = [c["channel"].get("eta") for c in canon]
+    return None if any(e is None for e in etas) else sorted(set(map(float, etas)))
 
 
 # -- the command -------------------------------------------------------------------------------------
@@ -243,12 +220,13 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
     if args.dask is not None and args.workers is not None and args.workers < 1:
         raise ValueError(f"workers must be an integer >= 1 [count], got {args.workers!r}")
     apply_si_geometry(args, channel_file=args.channel is not None)
-    raw = _raw_cases(args)
-    setup = physical_setup(args, _etas(raw))
+    raw, source = _raw_cases(args)
+    # every case checked first, its errors naming the cases file (not an option)
+    setup = physical_setup(args, _etas(normalise_cases(raw, kind, source=source)))
     resolve_si_inputs(args, setup, "dF_N", "F_limit_N")
     resolve_si_inputs(args, setup, "amplitude_mm", defaults=False)
     if args.amplitude_mm is not None:  # converted into args.amplitude: the cases take it from there
-        raw = _raw_cases(args)
+        raw, source = _raw_cases(args)
     disc_kw = {k: getattr(args, k) for k in ("nodes", "substeps") if getattr(args, k) is not None}
     run = SweepRun(
         kind=kind,
@@ -261,7 +239,7 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
         sensitivities=False if args.sensitivities is None else (tuple(args.sensitivities) or True),
     )
     # every case checked before a cluster is started
-    normalise_cases(raw, kind, sensitivities=run.sensitivities)
+    normalise_cases(raw, kind, sensitivities=run.sensitivities, source=source)
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR: a sweep is saved in its output folder")
     stem = None if args.out is None else args.out / f"sweep_{kind.replace('-', '_')}"

@@ -35,9 +35,19 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ._validate import check_bool, check_count, check_file_path, check_instance, check_optional, describe
-from .channels import Channel, CircularChannel, EllipticChannel, channel_from_dict, load_channel
+from ._validate import (
+    check_bool,
+    check_count,
+    check_file_path,
+    check_finite,
+    check_instance,
+    check_optional,
+    describe,
+    shown,
+)
+from .channels import Channel, ChannelError, CircularChannel, EllipticChannel, channel_from_dict, load_channel
 from .checkpoint import identity
+from .datafile import DataFileError
 from .equilibrium import EquilibriumError
 from .inputs import Discretisation, Friction, SolverOptions
 from .io import clean
@@ -322,14 +332,21 @@ def _channel_of(case: Mapping, where: str) -> tuple[Channel, str | None]:
 
 
 def normalise_cases(
-    cases: Sequence[Mapping], kind: str, *, sensitivities: bool | Sequence[str] = False
+    cases: Sequence[Mapping],
+    kind: str,
+    *,
+    sensitivities: bool | Sequence[str] = False,
+    source: str | None = None,
 ) -> list[dict]:
     """Validated canonical cases: the channel as its description, friction and the kind's own key.
 
     Every case is checked here, before any computation (a bad value raises ``ValueError`` naming
-    the case and the value); the canonical form is what the workers rebuild the case from and
-    what identifies it in a sweep file. With ``sensitivities`` (as :attr:`SweepRun.sensitivities`)
-    every case's channel must have those parameters.
+    the case, ``cases[i]``, and the value); the canonical form is what the workers rebuild the case
+    from and what identifies it in a sweep file. With ``sensitivities`` (as
+    :attr:`SweepRun.sensitivities`) every case's channel must have those parameters. ``source``
+    names the file the cases were read from (``"cases file 'c.json'"``,
+    :func:`elastica_nlp.cases_file.read_cases`): a bad case is then a
+    :class:`~elastica_nlp.datafile.DataFileError` whose message begins with it.
 
     Returns
     -------
@@ -344,51 +361,67 @@ def normalise_cases(
     out = []
     for i, c in enumerate(cases):
         where = f"cases[{i}]"
-        check_instance(where, c, Mapping, f"a dict with keys among {', '.join(CASE_KEYS)}")
-        unknown = sorted(set(c) - set(CASE_KEYS))
-        if unknown:
-            raise ValueError(
-                f"{where}: unknown key(s) {', '.join(map(str, unknown))}; a case takes {', '.join(CASE_KEYS)}"
-            )
-        for key, kinds in _ONLY.items():
-            if c.get(key) is not None and kind not in kinds:
-                raise ValueError(
-                    f"{where}: {key} does not apply to a {kind} sweep (only to {' and '.join(kinds)})"
-                )
-        channel, file = _channel_of(c, where)
-        ok = available_parameters(channel)
-        missing = [n for n in names if n not in ok]
-        if missing:
-            raise ValueError(
-                f"sensitivities must be parameters of every case's channel: {where} ({channel.label}) has "
-                f"no {missing[0]!r}; it takes {', '.join(ok)}"
-            )
         try:
-            record = channel.to_dict()
-        except ValueError as exc:  # a channel of Python callables has no description to send or save
-            raise ValueError(
-                f"{where}: this channel cannot be swept ({exc}); give it as a TOML file or dict"
-            ) from None
-        fr = Friction(c.get("mu_wall", DEFAULTS["mu_wall"]), c.get("mu_clamp", DEFAULTS["mu_clamp"]))
-        canon: dict = {
-            "channel": record,
-            "channel_file": file,
-            "mu_wall": fr.mu_wall,
-            "mu_clamp": fr.mu_clamp,
-        }
-        if kind == "sinusoid":
-            from .paths import sinusoid_input
-
-            a = c.get("amplitude", DEFAULTS["amplitude"])
-            sinusoid_input(a, 1.0, 1)  # checks the amplitude [r_o] > 0
-            canon["amplitude"] = float(a)
-        else:
-            d = c.get("direction", DEFAULTS["direction"])
-            if d not in ("push", "pull"):
-                raise ValueError(f"{where}: direction must be 'push' or 'pull', got {d!r}")
-            canon["direction"] = d
-        out.append(clean(canon))
+            out.append(_normalise_case(c, kind, names, where))
+        except ValueError as exc:
+            # every message names the case (a constructor's does not know it), and the file
+            msg = " ".join(str(exc).split())
+            msg = msg if where in msg else f"{where}: {msg}"
+            if source is not None:
+                raise DataFileError(f"{source}, {msg}") from None
+            raise (ChannelError if isinstance(exc, ChannelError) else ValueError)(msg) from None
     return out
+
+
+def _key_text(key: object) -> str:
+    """A key as messages name it: itself if it is a short printable string, else :func:`shown`."""
+    return key if isinstance(key, str) and key.isprintable() and len(key) <= 60 else shown(key)
+
+
+def _normalise_case(c: Mapping, kind: str, names: tuple[str, ...], where: str) -> dict:
+    """One case of :func:`normalise_cases` (``where`` names it in messages)."""
+    check_instance(where, c, Mapping, f"a dict with keys among {', '.join(CASE_KEYS)}")
+    unknown = sorted(_key_text(k) for k in set(c) - set(CASE_KEYS))
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; a case takes {', '.join(CASE_KEYS)}")
+    for key, kinds in _ONLY.items():
+        if c.get(key) is not None and kind not in kinds:
+            raise ValueError(
+                f"{where}: {key} does not apply to a {kind} sweep (only to {' and '.join(kinds)})"
+            )
+    channel, file = _channel_of(c, where)
+    ok = available_parameters(channel)
+    missing = [n for n in names if n not in ok]
+    if missing:
+        raise ValueError(
+            f"sensitivities must be parameters of every case's channel: {where} ({channel.label}) has "
+            f"no {missing[0]!r}; it takes {', '.join(ok)}"
+        )
+    try:
+        record = channel.to_dict()
+    except ValueError as exc:  # a channel of Python callables has no description to send or save
+        raise ValueError(
+            f"{where}: this channel cannot be swept ({exc}); give it as a TOML file or dict"
+        ) from None
+    fr = Friction(c.get("mu_wall", DEFAULTS["mu_wall"]), c.get("mu_clamp", DEFAULTS["mu_clamp"]))
+    canon: dict = {
+        "channel": record,
+        "channel_file": file,
+        "mu_wall": fr.mu_wall,
+        "mu_clamp": fr.mu_clamp,
+    }
+    if kind == "sinusoid":
+        from .paths import sinusoid_input
+
+        a = c.get("amplitude", DEFAULTS["amplitude"])
+        canon["amplitude"] = float(check_finite("amplitude", a, "r_o"))
+        sinusoid_input(canon["amplitude"], 1.0, 1)  # checks the amplitude [r_o] > 0
+    else:
+        d = c.get("direction", DEFAULTS["direction"])
+        if d not in ("push", "pull"):
+            raise ValueError(f"{where}: direction must be 'push' or 'pull', got {shown(d)}")
+        canon["direction"] = d
+    return clean(canon)
 
 
 # -- one case ------------------------------------------------------------------------------------------

@@ -112,7 +112,7 @@ def test_cases_are_made_canonical_with_the_defaults(tmp_path):
         ({"amplitude": 0.3}, "max-insertion", "amplitude does not apply to a max-insertion sweep"),
         ({"amplitude": -0.3}, "sinusoid", "amplitude must be > 0"),
         ({"channel": {"kind": "circular", "psi_deg": 150, "eta": 0.8}, "eta": 0.7}, "cycle", "not both"),
-        ({"channel": "absent.toml"}, "cycle", "cannot be read"),
+        ({"channel": "absent.toml"}, "cycle", r"cases\[0\]: channel file 'absent.toml' does not exist"),
         ({"psi": 150}, "cycle", r"unknown key\(s\) psi"),
     ],
 )
@@ -331,7 +331,7 @@ def test_command_in_si_units(tmp_path, capsys):
         (["sinusoid", "--amplitude-mm", "30"], "--amplitude-mm needs a physical set-up"),
         (["max-insertion", "--bench", "--eta", "0.7"], "--bench needs the paper's eta = 0.8"),
         (["max-insertion", "--psi"], "unrecognized arguments"),
-        (["max-insertion", "--cases", "absent.json"], "cannot be read"),
+        (["max-insertion", "--cases", "absent.json"], "cases file 'absent.json' does not exist"),
     ],
 )
 def test_command_bad_input_is_one_line_and_status_2(capsys, argv, match):
