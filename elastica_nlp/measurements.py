@@ -31,18 +31,28 @@ that state. Example::
 from __future__ import annotations
 
 import csv
-import io
 import math
 import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import check_file_path
+from ._validate import check_file_path, shown
+from .datafile import DataFileError, parse_decimal, read_text
 from .io import write_csv
 from .units import PhysicalSetup
 
-__all__ = ["Measurements", "MeasurementsError", "read_measurements", "COLUMNS", "UNITS"]
+__all__ = [
+    "Measurements",
+    "MeasurementsError",
+    "read_measurements",
+    "COLUMNS",
+    "UNITS",
+    "MAX_MAGNITUDE",
+    "MAX_TIME",
+    "MAX_FILE_BYTES",
+]
 
 #: CSV column of each quantity in each unit system
 COLUMNS = {
@@ -56,6 +66,20 @@ UNITS = {
 }
 #: the measured outputs a history can have
 OUTPUTS = ("dl_B", "F_A")
+#: largest magnitude of a measured Delta_l_A, Delta_l_B or F_A, in the units of its column
+#: (r_o, EI/r_o^2, m or N); see :data:`MAGNITUDE_REASON`
+MAX_MAGNITUDE = 1e6
+MAGNITUDE_REASON = (
+    "the model's lengths are a few r_o (the reference rod is psi (1 + eta)/2 r_o long) and its forces a "
+    "few EI/r_o^2 (0.08 N on the paper's bench), in metres and newtons less still, so a value beyond it is "
+    "a unit or column mistake; near the floating-point limit the squared residuals of a fit overflow and "
+    "its residual sum comes out as null"
+)
+#: largest magnitude of a time (any unit; nanoseconds since 1970 are 1.8e18)
+MAX_TIME = 1e20
+TIME_LIMIT_REASON = "times up to nanoseconds since 1970 fit below it, and plots of larger ones overflow"
+#: largest measurements file read [bytes] (about a million samples)
+MAX_FILE_BYTES = 64 * 2**20
 
 
 class MeasurementsError(ValueError):
@@ -66,7 +90,7 @@ def _array(name: str, v, n: int | None, *, allow_missing: bool) -> np.ndarray:
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
-        raise MeasurementsError(f"{name} must be a 1-D sequence of real numbers, got {v!r:.80}") from None
+        raise MeasurementsError(f"{name} must be a 1-D sequence of real numbers, got {shown(v)}") from None
     if a.ndim != 1:
         raise MeasurementsError(f"{name} must be 1-D, got shape {a.shape}")
     if n is not None and a.size != n:
@@ -119,11 +143,22 @@ class Measurements:
                 f"{self.source}: no measured output: give Delta_l_B ({self.column('dl_B')}) and/or F_A "
                 f"({self.column('F_A')}) besides the input {self.column('dl_A')}"
             )
+        for name in ("dl_A", "dl_B", "F_A", "t"):
+            v = getattr(self, name)
+            limit = MAX_TIME if name == "t" else MAX_MAGNITUDE
+            if v is not None and np.any(np.abs(v) > limit):
+                k = int(np.flatnonzero(np.abs(v) > limit)[0])
+                unit = "any unit" if name == "t" else self.unit(name)
+                why = TIME_LIMIT_REASON if name == "t" else MAGNITUDE_REASON
+                raise MeasurementsError(
+                    f"{self.source}: {name}[{k}] = {float(v[k])!r} is larger in magnitude than the {limit:g} "
+                    f"[{unit}] a measured value may be: {why}"
+                )
         if self.t is not None and np.any(np.diff(self.t) < 0):
             k = int(np.flatnonzero(np.diff(self.t) < 0)[0])
             raise MeasurementsError(
-                f"{self.source}: t must not decrease (samples in time order), but t = {self.t[k + 1]!r} "
-                f"follows t = {self.t[k]!r}"
+                f"{self.source}: t must not decrease (samples in time order), but "
+                f"t = {float(self.t[k + 1])!r} follows t = {float(self.t[k])!r}"
             )
 
     @property
@@ -172,47 +207,88 @@ class Measurements:
         write_csv(path, rows, cols)
 
 
+def _row(line: str, where: str) -> list[str]:
+    """The cells of one line of the file (a CSV row never spans lines here)."""
+    try:
+        return next(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        if '"' in line and line.count('"') % 2:
+            raise MeasurementsError(
+                f"{where}: a quoted cell is not closed on its line (the cells are numbers: they need no "
+                "quotes, and a cell cannot hold a line break)"
+            ) from None
+        raise MeasurementsError(f"{where}: not a CSV row ({exc})") from None
+
+
+def _cell_value(cell: str, where: str, limit: float, unit: str) -> float:
+    """A cell as a float: a plain decimal of at most ``limit`` in magnitude."""
+    v = parse_decimal(cell)
+    if v is None:
+        try:
+            finite = math.isfinite(float(cell))
+        except ValueError:
+            finite = True  # not a number of any kind
+        if not finite:
+            raise MeasurementsError(f"{where}: {shown(cell)} is not a finite number")
+        raise MeasurementsError(
+            f"{where}: {shown(cell)} is not a number (a plain decimal of at most 64 characters such as "
+            "0.05 or -1.2e-3 is expected)"
+        )
+    if abs(v) > limit:
+        why = TIME_LIMIT_REASON if unit == "any unit" else MAGNITUDE_REASON
+        raise MeasurementsError(
+            f"{where}: {shown(cell)} is larger in magnitude than the {limit:g} [{unit}] a measured value "
+            f"may be: {why}"
+        )
+    return v
+
+
 def read_measurements(path: str | os.PathLike) -> Measurements:
     """Read a measured history from a CSV file (the format of this module's docstring).
+
+    The file is data (:mod:`elastica_nlp.datafile`): a regular UTF-8 file (a byte-order mark is
+    allowed) of at most :data:`MAX_FILE_BYTES`, one row per line (a quoted cell cannot hold a line
+    break), cells that are plain ASCII decimals (``1_2`` and digits of other scripts, which
+    Python's ``float`` would take, are refused), measured values of magnitude at most
+    :data:`MAX_MAGNITUDE` and times of at most :data:`MAX_TIME`.
 
     Raises
     ------
     MeasurementsError
         (a ``ValueError``) naming the file, the line and the column: a missing or unreadable file, no
         header, unknown or repeated columns, columns of both unit systems, a missing Delta_l_A or no
-        output column, a cell that is not a number, a row with too many or too few cells, t decreasing.
+        output column, a cell that is not a number or too large, a row with too many or too few
+        cells, t decreasing. Nothing is written.
     """
     path = check_file_path("path", path)
     name = os.fspath(path)
     try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise MeasurementsError(f"measurements file {name!r} cannot be read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise MeasurementsError(f"measurements file {name!r} is not a UTF-8 text (CSV) file") from None
+        text = read_text(path, "measurements file", max_bytes=MAX_FILE_BYTES, bom=True)
+    except DataFileError as exc:
+        raise MeasurementsError(str(exc)) from None
+    # lines as an editor numbers them (str.splitlines would also split at form feeds and U+2028)
     lines = [
         (k + 1, line)
-        for k, line in enumerate(text.splitlines())
+        for k, line in enumerate(re.split(r"\r\n|\r|\n", text))
         if line.strip() and not line.lstrip().startswith("#")
     ]
     if not lines:
         raise MeasurementsError(
             f"{name!r} is empty: expected a header such as 't,dl_A,dl_B' and one row per sample"
         )
-    rows = list(csv.reader(io.StringIO("\n".join(line for _, line in lines))))
-    header = [h.strip() for h in rows[0]]
+    header_line = lines[0][0]
+    header = [h.strip() for h in _row(lines[0][1], f"{name!r}, line {header_line}")]
     known = {c: (system, q) for system, cols in COLUMNS.items() for q, c in cols.items()}
     unknown = [h for h in header if h not in known]
     if unknown:
         accepted = ", ".join(sorted({c for cols in COLUMNS.values() for c in cols.values()}))
         raise MeasurementsError(
-            f"{name!r}, line {lines[0][0]}: unknown column {unknown[0]!r}; the columns are {accepted} "
+            f"{name!r}, line {header_line}: unknown column {shown(unknown[0])}; the columns are {accepted} "
             "(dimensionless or SI names, see elastica_nlp.measurements)"
         )
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
-        raise MeasurementsError(f"{name!r}, line {lines[0][0]}: column {dup!r} appears twice")
+        raise MeasurementsError(f"{name!r}, line {header_line}: column {dup!r} appears twice")
     systems = {known[h][0] for h in header if h != "t"}
     if len(systems) > 1:
         raise MeasurementsError(
@@ -225,8 +301,13 @@ def read_measurements(path: str | os.PathLike) -> Measurements:
         raise MeasurementsError(
             f"{name!r}: no input column {cols['dl_A']!r} (Delta_l_A, the length fed in at A)"
         )
+    # the limit and the unit of each column
+    limits = {
+        h: (MAX_TIME, "any unit") if h == "t" else (MAX_MAGNITUDE, UNITS[units][known[h][1]]) for h in header
+    }
     values: dict[str, list[float]] = {h: [] for h in header}
-    for (line_no, _), row in zip(lines[1:], rows[1:], strict=True):
+    for line_no, line in lines[1:]:
+        row = _row(line, f"{name!r}, line {line_no}")
         if len(row) != len(header):
             raise MeasurementsError(
                 f"{name!r}, line {line_no}: {len(row)} cells, the header has {len(header)} "
@@ -241,17 +322,7 @@ def read_measurements(path: str | os.PathLike) -> Measurements:
                     )
                 values[h].append(math.nan)
                 continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise MeasurementsError(
-                    f"{name!r}, line {line_no}, column {h!r}: {cell!r} is not a number"
-                ) from None
-            if not math.isfinite(v):
-                raise MeasurementsError(
-                    f"{name!r}, line {line_no}, column {h!r}: {cell!r} is not a finite number"
-                )
-            values[h].append(v)
+            values[h].append(_cell_value(cell, f"{name!r}, line {line_no}, column {h!r}", *limits[h]))
     if not values[cols["dl_A"]]:
         raise MeasurementsError(f"{name!r} has a header but no samples")
 

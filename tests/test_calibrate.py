@@ -165,11 +165,11 @@ def test_bad_csv_is_refused_with_a_clear_message(tmp_path, case):
 
 
 def test_unreadable_files(tmp_path):
-    with pytest.raises(MeasurementsError, match="cannot be read"):
+    with pytest.raises(MeasurementsError, match="missing.csv' does not exist"):
         read_measurements(tmp_path / "missing.csv")
     f = tmp_path / "binary.csv"
     f.write_bytes(b"\xff\xfe\x00bad")
-    with pytest.raises(MeasurementsError, match="not a UTF-8 text"):
+    with pytest.raises(MeasurementsError, match=r"not UTF-8 text \(byte 0xff at 0\)"):
         read_measurements(f)
 
 
