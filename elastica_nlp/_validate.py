@@ -32,6 +32,7 @@ __all__ = [
     "describe",
     "plain",
     "shown",
+    "shown_key",
 ]
 
 T = TypeVar("T")
@@ -59,6 +60,9 @@ def shown(value: object, width: int = 60) -> str:
     if isinstance(value, np.ndarray) and value.ndim > 0:
         return f"an array of shape {value.shape}"
     value = plain(value.item() if isinstance(value, np.ndarray) else value)
+    if type(value) in (list, tuple):
+        # (np.float64(1.0), ...) as (1.0, ...); past 20 entries the text is cut anyway (> width)
+        value = type(value)(plain(v) for v in value[:21])
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
         # its size says enough (the repr of a huge int is slow, and refused beyond 4300 digits)
         return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
@@ -71,6 +75,12 @@ def shown(value: object, width: int = 60) -> str:
     if len(text) > width:
         text = text[: width - 3] + "..."
     return text
+
+
+def shown_key(key: object) -> str:
+    """A key of a dict as messages name it: itself if it is a short printable string (``psi_deg``),
+    else as :func:`shown` (quoted, escaped: one line)."""
+    return key if isinstance(key, str) and key.isprintable() and 0 < len(key) <= 60 else shown(key)
 
 
 def describe(value: object, width: int = 60) -> str:

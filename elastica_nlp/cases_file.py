@@ -22,9 +22,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ._validate import shown
+from ._validate import shown, shown_key
 from .datafile import DataFileError, read_json
-from .sweep import CASE_KEYS, _key_text
+from .sweep import CASE_KEYS
 
 __all__ = ["MAX_CASES", "MAX_CASES_BYTES", "read_cases", "source_of"]
 
@@ -97,7 +97,7 @@ def read_cases(path: str | os.PathLike) -> list[dict]:
             raise DataFileError(
                 f"{at} must be an object with keys among {', '.join(CASE_KEYS)}, got {_received(case)}"
             )
-        unknown = sorted(_key_text(k) for k in case if k not in _TYPES)
+        unknown = sorted(shown_key(k) for k in case if k not in _TYPES)
         if unknown:
             raise DataFileError(
                 f"{at}: unknown key(s) {', '.join(unknown)}; a case takes {', '.join(CASE_KEYS)}"

@@ -98,16 +98,31 @@ def read_data(path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MA
         os.close(fd)
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,40}\Z")
+
+
+def _shown_key(key: str) -> str:
+    """A key as a message quotes it: its repr, cut after 40 characters."""
+    return repr(key) if len(key) <= 40 else repr(key[:37]) + "..."
+
+
 def _path(link: tuple | None) -> str:
-    """``points[3][1]`` or ``arc.radius`` from the chain (parent, key) built by :func:`check_depth`."""
+    """``points[3][1]`` or ``arc.radius`` from the chain (parent, key) built by :func:`check_depth`
+    (a key other than a short word of letters, digits, ``_`` and ``-`` is quoted, so that the
+    message stays one line)."""
     keys = []
     while link is not None:
         link, key = link
         keys.append(key)
     text = ""
     for key in reversed(keys):
-        text += f"[{key}]" if isinstance(key, int) else (f".{key}" if text else str(key))
-    return text
+        if isinstance(key, int):
+            text += f"[{key}]"
+        elif _BARE_KEY.match(key):
+            text += f".{key}" if text else key
+        else:
+            text += f"[{_shown_key(key)}]"
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def check_depth(obj: object, where: str, limit: int = MAX_DEPTH) -> None:
@@ -141,7 +156,7 @@ def _no_duplicates(where: str):
         out: dict = {}
         for k, v in pairs:
             if k in out:
-                raise DataFileError(f"{where}: the key {k!r} appears twice in one object")
+                raise DataFileError(f"{where}: the key {_shown_key(k)} appears twice in one object")
             out[k] = v
         return out
 

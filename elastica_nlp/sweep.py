@@ -44,6 +44,7 @@ from ._validate import (
     check_optional,
     describe,
     shown,
+    shown_key,
 )
 from .channels import Channel, ChannelError, CircularChannel, EllipticChannel, channel_from_dict, load_channel
 from .checkpoint import identity
@@ -373,15 +374,10 @@ def normalise_cases(
     return out
 
 
-def _key_text(key: object) -> str:
-    """A key as messages name it: itself if it is a short printable string, else :func:`shown`."""
-    return key if isinstance(key, str) and key.isprintable() and len(key) <= 60 else shown(key)
-
-
 def _normalise_case(c: Mapping, kind: str, names: tuple[str, ...], where: str) -> dict:
     """One case of :func:`normalise_cases` (``where`` names it in messages)."""
     check_instance(where, c, Mapping, f"a dict with keys among {', '.join(CASE_KEYS)}")
-    unknown = sorted(_key_text(k) for k in set(c) - set(CASE_KEYS))
+    unknown = sorted(shown_key(k) for k in set(c) - set(CASE_KEYS))
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; a case takes {', '.join(CASE_KEYS)}")
     for key, kinds in _ONLY.items():

@@ -15,7 +15,7 @@ import elastica_nlp.cli as cli
 import elastica_nlp.cli_calibrate as cli_calibrate
 import elastica_nlp.cli_sweep as cli_sweep
 import elastica_nlp.commands as commands
-from elastica_nlp.channels import ChannelError, load_channel
+from elastica_nlp.channels import CentrelineChannel, ChannelError, load_channel
 from elastica_nlp.cli import main
 from elastica_nlp.config import load_config
 from elastica_nlp.datafile import DataFileError
@@ -69,7 +69,8 @@ BAD_TOML = {
         r"points\[2\]\[1\] must be a finite real number \[dimensionless\], got dict",
     ),
     "points-row-table": (
-        'kind = "centreline"\nhalf_width = 0.1\npoints = [{x = 0, y = 0}, [1, 0], [2, 0], [3, 0], [4, 0], [5, 0]]\n',
+        'kind = "centreline"\nhalf_width = 0.1\n'
+        "points = [{x = 0, y = 0}, [1, 0], [2, 0], [3, 0], [4, 0], [5, 0]]\n",
         r"points\[0\] must be a pair \[x, y\] of numbers",
     ),
     "points-table": (
@@ -237,6 +238,10 @@ def test_magnitude_limit_holds_for_measurements_built_in_python():
     [
         (lambda: Discretisation(nodes=np.float64(24.0)), "got 24.0"),
         (lambda: Friction(np.str_("high"), 1.0), "got 'high'"),
+        (
+            lambda: CentrelineChannel(lambda u: (u, 0 * u), 0.1, (np.float64(1.0), np.float64(0.0))),
+            "u_range must be increasing, got (1.0, 0.0)",
+        ),
         (
             lambda: Measurements(dl_A=[0.0, 0.1, 0.2], dl_B=np.zeros(3), t=np.array([0.0, 2.0, 1.0])),
             "t = 1.0 follows t = 2.0",

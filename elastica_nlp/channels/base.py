@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._validate import describe, shown
+from .._validate import describe, shown, shown_key
 from .walls import Wall, WallCurve, WallGeometry, side_normal
 
 __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
@@ -57,7 +57,7 @@ def channel_from_dict(d: dict) -> Channel:
     if not isinstance(d, Mapping):
         raise ChannelError(f"a channel description must be a table with a 'kind' key, got {describe(d)}")
     if "kind" not in d:
-        keys = ", ".join(sorted(map(str, d))) or "none"
+        keys = ", ".join(sorted(shown_key(k) for k in d)) or "none"
         raise ChannelError(f"a channel description needs a 'kind' key (one of {kinds}), got keys {keys}")
     kind = d["kind"]
     if not isinstance(kind, str):

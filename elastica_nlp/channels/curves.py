@@ -14,7 +14,7 @@ from collections.abc import Callable, Hashable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from .._validate import check_finite, shown
+from .._validate import check_finite
 from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
 from .fields import check_keys, number, pairs, table
@@ -215,7 +215,7 @@ class CentrelineChannel(CurveChannel):
     ) -> None:
         u0, u1 = (check_finite("u_range", v) for v in u_range)
         if not u0 < u1:
-            raise ChannelError(f"u_range must be increasing, got {shown(u_range)}")
+            raise ChannelError(f"u_range must be increasing, got ({u0!r}, {u1!r})")
         h = _as_callable(half_width, "half_width")
         self._description = description
         self._centreline = centreline

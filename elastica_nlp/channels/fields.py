@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .._validate import check_finite, describe
+from .._validate import check_finite, describe, shown_key
 from .base import ChannelError
 
 __all__ = ["MAX_ROWS", "check_keys", "number", "pairs", "table"]
@@ -27,7 +27,9 @@ _NUMBER_TYPES = (int, float, np.integer, np.floating)
 
 
 def _listing(keys) -> str:
-    return ", ".join(sorted(map(str, keys)))
+    names = sorted(shown_key(k) for k in keys)
+    more = f" and {len(names) - 10} more" if len(names) > 10 else ""
+    return ", ".join(names[:10]) + more
 
 
 def check_keys(d: Mapping, kind: str, *, required: set, optional: set = frozenset()) -> None:

@@ -83,7 +83,7 @@ def _u_range(name: str, value: object) -> tuple[float, float]:
         raise TypeError(f"{name} must be a pair (u_start, u_end) of numbers, got {describe(value)}")
     lo, hi = (check_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
     if not lo < hi:
-        raise ValueError(f"{name} must be increasing, got {value!r}")
+        raise ValueError(f"{name} must be increasing, got ({lo!r}, {hi!r})")
     return lo, hi
 
 
