@@ -288,3 +288,30 @@ def test_good_files_still_read(tmp_path):
     (tmp_path / "m.csv").write_bytes("\ufeff# run 1\r\nt,dl_A,F_A\r\n0,0,0\r\n1,1.5e-2,+.5\r\n".encode())
     m = read_measurements(tmp_path / "m.csv")
     assert list(m.dl_A) == [0.0, 0.015] and list(m.F_A) == [0.0, 0.5] and list(m.t) == [0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        'kind = "circular"\npsi_deg = 150\neta = 0.8\n"x\\u2028y" = 1\n',
+        'kind = "elliptic"\npsi_deg = 150\neta = 0.8\n"a\\nb" = 1\n',
+        '"a\\nb" = 1\n',
+        f'kind = "circular"\npsi_deg = 150\neta = 0.8\n"a\\nb" = {"1" * 25}\n',
+    ],
+    ids=["line-separator-key", "newline-key", "kind-missing", "integer-path"],
+)
+def test_keys_in_channel_messages_stay_on_one_line(tmp_path, text):
+    """A key holding a line break (U+2028 counts for str.splitlines) is quoted and escaped."""
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ChannelError) as exc:
+        load_channel(path)
+    assert len(str(exc.value).splitlines()) == 1 and ("\\u2028" in str(exc.value) or "\\n" in str(exc.value))
+
+
+def test_keys_in_case_messages_stay_on_one_line():
+    from elastica_nlp.sweep import normalise_cases
+
+    with pytest.raises(ValueError, match=r"unknown key\(s\) 'x\\u2028y'") as exc:
+        normalise_cases([{"x\u2028y": 1}], "cycle")
+    assert len(str(exc.value).splitlines()) == 1
