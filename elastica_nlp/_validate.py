@@ -60,9 +60,11 @@ def shown(value: object, width: int = 60) -> str:
     if isinstance(value, np.ndarray) and value.ndim > 0:
         return f"an array of shape {value.shape}"
     value = plain(value.item() if isinstance(value, np.ndarray) else value)
-    if type(value) in (list, tuple):
-        # (np.float64(1.0), ...) as (1.0, ...); past 20 entries the text is cut anyway (> width)
-        value = type(value)(plain(v) for v in value[:21])
+    # (np.float64(1.0), ...) as (1.0, ...); past 20 entries the text is cut anyway (> width)
+    if type(value) is list:
+        value = [plain(v) for v in value[:21]]
+    elif type(value) is tuple:
+        value = tuple(plain(v) for v in value[:21])
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
         # its size says enough (the repr of a huge int is slow, and refused beyond 4300 digits)
         return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"

@@ -13,7 +13,8 @@ the computations are replaced by a stand-in that stops the command when it would
 Building a :class:`CentrelineChannel` from points takes seconds (its spline is turned into CasADi
 expressions), so :meth:`CentrelineChannel.from_points` is replaced here by a check of what it
 receives: the reader must hand it only an (n, 2) float array of finite points with 6 <= n <= MAX_ROWS,
-a float or an (m, 2) profile, and a float smoothing (the values are the constructor's to check).
+a float or a list of 2 to MAX_ROWS [t, h] pairs of finite floats, and a float smoothing (the values
+are the constructor's to check).
 """
 
 from __future__ import annotations
@@ -83,9 +84,9 @@ class NotBuilt(ChannelError):
 def _from_points(points, half_width, *, smoothing=0.0):
     assert isinstance(points, np.ndarray) and points.dtype == float and points.ndim == 2
     assert points.shape[1] == 2 and 6 <= points.shape[0] <= MAX_ROWS and np.all(np.isfinite(points))
-    if isinstance(half_width, np.ndarray):
-        assert half_width.dtype == float and half_width.ndim == 2 and half_width.shape[1] == 2
-        assert 2 <= half_width.shape[0] <= MAX_ROWS and np.all(np.isfinite(half_width))
+    if isinstance(half_width, list):
+        assert all(len(r) == 2 and all(type(v) is float and math.isfinite(v) for v in r) for r in half_width)
+        assert 2 <= len(half_width) <= MAX_ROWS
     else:
         assert type(half_width) is float and math.isfinite(half_width)
     assert type(smoothing) is float and math.isfinite(smoothing)

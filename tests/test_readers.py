@@ -315,3 +315,15 @@ def test_keys_in_case_messages_stay_on_one_line():
     with pytest.raises(ValueError, match=r"unknown key\(s\) 'x\\u2028y'") as exc:
         normalise_cases([{"x\u2028y": 1}], "cycle")
     assert len(str(exc.value).splitlines()) == 1
+
+
+def test_a_points_channel_file_builds_the_channel_it_describes(tmp_path):
+    """The reader hands from_points the file's values unchanged: the same description, the same
+    clamps and reference length, bit for bit."""
+    u = np.linspace(-1.2, 1.2, 8)
+    ch = CentrelineChannel.from_points(
+        np.c_[0.9 * np.sin(u), 0.9 * np.cos(u)], [[0, 0.1], [0.5, 0.08], [1, 0.1]]
+    )
+    ch.save_toml(tmp_path / "c.toml")
+    again = load_channel(tmp_path / "c.toml")
+    assert again.to_dict() == ch.to_dict() and again.clamp_b == ch.clamp_b and again.s_b0 == ch.s_b0

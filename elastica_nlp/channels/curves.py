@@ -384,9 +384,11 @@ class CentrelineChannel(CurveChannel):
         points = pairs("points", d["points"], "x, y", "dimensionless", least=6)
         h = d["half_width"]
         if isinstance(h, (str, bytes, Mapping)) or not isinstance(h, (Sequence, np.ndarray)):
-            half_width: float | np.ndarray = number("half_width", h, "dimensionless")
+            half_width: float | list[list[float]] = number("half_width", h, "dimensionless")
         else:
-            half_width = pairs("half_width", h, "t, h", "fraction of the chord, dimensionless", least=2)
+            half_width = pairs(
+                "half_width", h, "t, h", "fraction of the chord, dimensionless", least=2
+            ).tolist()
         smoothing = number("smoothing", d.get("smoothing", 0.0), "dimensionless, of splprep")
         return cls.from_points(points, half_width, smoothing=smoothing)
 

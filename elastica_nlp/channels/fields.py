@@ -32,7 +32,7 @@ def _listing(keys) -> str:
     return ", ".join(names[:10]) + more
 
 
-def check_keys(d: Mapping, kind: str, *, required: set, optional: set = frozenset()) -> None:
+def check_keys(d: Mapping, kind: str, *, required: set, optional: set | frozenset = frozenset()) -> None:
     """Refuse a description of a ``kind`` channel missing a required key or holding an unknown one."""
     keys = set(d) - {"kind"}
     missing = required - keys
