@@ -145,7 +145,12 @@ def check_depth(obj: object, where: str, limit: int = MAX_DEPTH) -> None:
                     )
             elif isinstance(v, _Refused):
                 raise DataFileError(f"{where}: {v.problem} at {_path((link, k))}")
-            elif isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 66:
+            elif (
+                isinstance(v, int)
+                and not isinstance(v, bool)
+                and v.bit_length() > 60
+                and len(str(abs(v))) > MAX_INT_DIGITS
+            ):
                 raise DataFileError(
                     f"{where}: an integer of more than {MAX_INT_DIGITS} digits at {_path((link, k))}"
                 )
