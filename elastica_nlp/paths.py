@@ -139,6 +139,21 @@ class Path:
     def to_json(self, path) -> None:
         write_json(path, {"summary": self.summary(), "rows": self.rows()})
 
+    def to_record(self) -> dict:
+        """This path as a JSON-ready record (format ``elastica_nlp.path/1``, :mod:`elastica_nlp.records`):
+        every equilibrium as a state, the events by index; a path rebuilt from it writes the same files."""
+        from .records import path_to_record
+
+        return path_to_record(self)
+
+    @classmethod
+    def from_record(cls, d: dict, options: SolverOptions | None = None) -> Path:
+        """The path of :meth:`to_record`, every state checked and verified again (``ValueError``
+        naming what is wrong otherwise; :func:`elastica_nlp.records.path_from_record`)."""
+        from .records import path_from_record
+
+        return path_from_record(d, options)
+
 
 def _channel_fields(channel: Channel) -> dict:
     """The channel in a summary: its record, and the paper's psi_deg and eta on the circle."""
@@ -321,6 +336,20 @@ class MaxInsertion:
             "mu_clamp": self.path.friction.mu_clamp,
             "events": [e.to_dict() for e in self.path.events],
         }
+
+    def to_record(self) -> dict:
+        """As a JSON-ready record (format ``elastica_nlp.max_insertion/1``): the fields and the
+        path's :meth:`Path.to_record`."""
+        from .records import max_insertion_to_record
+
+        return max_insertion_to_record(self)
+
+    @classmethod
+    def from_record(cls, d: dict, options: SolverOptions | None = None) -> MaxInsertion:
+        """The maximal insertion of :meth:`to_record`, its path re-verified (``ValueError`` otherwise)."""
+        from .records import max_insertion_from_record
+
+        return max_insertion_from_record(d, options)
 
 
 #: growth of the force steps of :func:`max_insertion` (the larger of dF and 25 % of |F_A|)
