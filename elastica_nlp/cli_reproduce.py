@@ -2,7 +2,9 @@
 
 Registered in :func:`elastica_nlp.cli.build_parser` by :func:`add_parser`; :func:`elastica_nlp.cli.main`
 turns a ``ValueError`` into exit status 2 and a failed computation into 1. The command exits with
-status 1 too when a checked value disagrees with the paper.
+status 1 too when a checked value disagrees with the paper or a worker process was killed, 130
+after Ctrl-C and 143 after SIGTERM (the finished jobs kept in the journal, and the message says
+what the folder holds). A second run into a folder in use is refused at once (exit status 2).
 """
 
 from __future__ import annotations
@@ -16,7 +18,15 @@ from ._validate import check_count
 from .io import clean
 from .paper import format_table
 from .progress import progress_bar
-from .reproduce import JOURNAL, ReproduceSettings, default_workers, reproduce
+from .reproduce import (
+    COMPLETE_MARK,
+    JOURNAL,
+    ReproduceInterrupted,
+    ReproduceSettings,
+    WorkerDied,
+    default_workers,
+    reproduce,
+)
 
 __all__ = ["add_parser"]
 
@@ -72,7 +82,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--resume",
         action="store_true",
-        help=f"take the jobs a stopped run (same settings) finished from DIR/{JOURNAL} and run the rest",
+        help=f"take the jobs a stopped run (same settings) finished from DIR/{JOURNAL} and run the rest "
+        f"(the folder is complete when DIR/{COMPLETE_MARK} is there and DIR/{JOURNAL} is not)",
     )
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     _add_numerics(p, "finished job")
@@ -94,12 +105,19 @@ def _cmd_reproduce(args: argparse.Namespace, mode: str) -> int:
     if args.workers is not None:
         check_count("workers", args.workers, 1)
     _prepare_out(args.out)
-    args._checkpoint, args._finished = args.out / JOURNAL, "jobs"  # named by a Ctrl-C
-    # reproduce() sets the bar's total to its number of jobs and advances it per finished job
-    with progress_bar("reproduce", unit="job", mode=mode) as progress:
-        run = reproduce(
-            args.out, settings=settings, workers=args.workers, progress=progress, resume=args.resume
-        )
+    try:
+        # reproduce() takes the folder's lock, sets the bar's total to its number of jobs and
+        # advances it per finished job
+        with progress_bar("reproduce", unit="job", mode=mode) as progress:
+            run = reproduce(
+                args.out, settings=settings, workers=args.workers, progress=progress, resume=args.resume
+            )
+    except ReproduceInterrupted as exc:  # says what the folder holds and how to continue
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 143 if exc.signal == "SIGTERM" else 130
+    except WorkerDied as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps(clean({"rows": [r.to_dict() for r in run.rows], "all_ok": run.ok}), indent=2))
     else:

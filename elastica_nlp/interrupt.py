@@ -24,10 +24,11 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["check_interrupt", "deferred_interrupts", "deferring"]
+__all__ = ["check_interrupt", "deferred_interrupts", "deferring", "terminate_as_interrupt", "terminated"]
 
 _pending = threading.Event()
 _active = threading.Event()
+_terminated = threading.Event()
 
 
 def _note(signum, frame) -> None:
@@ -72,3 +73,42 @@ def check_interrupt() -> None:
 def deferring() -> bool:
     """Whether a Ctrl-C is being deferred now (inside :func:`deferred_interrupts`, in its thread)."""
     return _active.is_set() and signal.getsignal(signal.SIGINT) is _note
+
+
+@contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Within the block SIGTERM (``kill PID``, a batch system's stop) stops the program as Ctrl-C
+    does: through the SIGINT handler in force, so inside :func:`deferred_interrupts` it is raised
+    at the next :func:`check_interrupt` as a ``KeyboardInterrupt``; :func:`terminated` then says
+    that it was SIGTERM. A program that stops this way can leave its files in order and say how to
+    continue, where the default action of SIGTERM ends it at once.
+
+    Outside the main thread, or when SIGTERM already has a handler other than the default, nothing
+    changes.
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def on_term(signum, frame) -> None:
+        _terminated.set()
+        handler = signal.getsignal(signal.SIGINT)
+        if callable(handler):
+            handler(signal.SIGINT, frame)
+        else:  # SIGINT ignored (a background job): SIGTERM still stops
+            raise KeyboardInterrupt
+
+    _terminated.clear()
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def terminated() -> bool:
+    """Whether the last stop inside :func:`terminate_as_interrupt` came from SIGTERM (not Ctrl-C)."""
+    return _terminated.is_set()

@@ -249,7 +249,12 @@ def software_versions() -> dict[str, str]:
 
 
 def write_report(out: str | os.PathLike, run: ReproduceRun, study: Study) -> list[str]:
-    """Write ``report.md`` and ``report.json`` to ``out``; returns the two files."""
+    """Write ``report.md`` and then ``report.json`` to ``out`` (its presence marks the folder complete,
+    so it comes last); returns the two files.
+
+    ``report.json`` lists under ``"files"`` every file of the run but itself, by its path relative
+    to ``out`` (``run.files`` and ``report.md``): the folder can be moved, renamed or zipped.
+    """
     out = FsPath(out)
     versions = software_versions()
     atomic_write_text(out / "report.md", render_report(run, study, versions))
@@ -263,6 +268,7 @@ def write_report(out: str | os.PathLike, run: ReproduceRun, study: Study) -> lis
             "settings": run.settings.to_dict(),
             "software": versions,
             "figures": {title.split(":")[0]: f"{stem}.png" for stem, (title, _) in _CAPTIONS.items()},
+            "files": [*run.files, "report.md"],
             "units": UNITS,
         },
     )

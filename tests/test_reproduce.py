@@ -202,8 +202,15 @@ def test_job_results_by_key_and_a_failing_job_stops_the_run(workers) -> None:
     results, seconds = _compute(jobs, workers, None)
     assert results == {("sq", i): float(i * i) for i in range(5)}
     assert set(seconds) == set(results) and all(w >= 0 and c >= 0 for w, c in seconds.values())
+    failed: list[str] = []
     with pytest.raises(RuntimeError, match="synthetic failure"):
-        _compute([*jobs, _Job(("bad",), _fail, {}, 10.0, "fails")], workers, None)
+        _compute(
+            [*jobs, _Job(("bad",), _fail, {}, 10.0, "fails")],
+            workers,
+            None,
+            on_failure=lambda: failed.append(1),
+        )
+    assert failed == [1]  # reproduce() then removes the journal: the job would fail again
 
 
 # -- slow: a quick run, in two worker processes, through the command line ---------------------------
@@ -336,98 +343,123 @@ def test_serial_and_parallel_runs_write_the_same_bytes(quick_run, tmp_path) -> N
     } <= failed
 
 
-# -- stopped runs: the job journal (issue 7, item 3) -----------------------------------------------
-def _journal_records(path) -> int:
-    """Complete records in a job journal (header included)."""
-    import struct
-
-    data, at, n = path.read_bytes(), 0, 0
-    while at + 8 <= len(data):
-        (size,) = struct.unpack_from("<Q", data, at)
-        if at + 8 + size > len(data):
-            break
-        at, n = at + 8 + size, n + 1
-    return n
+# -- stopped runs: the job journal (issue 7, item 3; issues 15 and 20) ---------------------------------
+def _records(journal) -> int:
+    """Complete job lines in a job journal (after its header)."""
+    return max(0, journal.read_bytes().count(b"\n") - 1) if journal.exists() else 0
 
 
-def test_journal_keeps_finished_jobs_and_checks_whose_they_are(tmp_path) -> None:
-    from elastica_nlp.reproduce import _compute, _Job, _Journal
+def _gone(pids: list[int], within: float = 10.0) -> bool:
+    """Whether every process of ``pids`` has ended within ``within`` seconds."""
+    import time
 
-    jobs = [_Job(("sq", i), _square, {"x": float(i)}, 1.0, f"square {i}") for i in range(4)]
-    keys = {j.key for j in jobs}
-    j = _Journal(tmp_path / "jobs.pickle", ReproduceSettings.quick())
-    j.open(keep=False)
-    _compute(jobs[:3], 1, None, journal=j)
-    j.close()
-    assert _journal_records(j.path) == 4
-    done = j.read(keys)
-    assert {k: v[0] for k, v in done.items()} == {("sq", i): float(i * i) for i in range(3)}
-    # a record cut short by kill -9 is dropped: that job runs again
-    whole = j.path.read_bytes()
-    j.path.write_bytes(whole[:-5])
-    assert set(j.read(keys)) == {("sq", 0), ("sq", 1)}
-    # the jobs done before are not run again; the rest are, and are recorded
-    calls: list[str] = []
-    j.path.write_bytes(whole)
-    j.open(keep=True)
-    results, _ = _compute(jobs, 1, calls.append, done_before=j.read(keys), journal=j)
-    j.close()
-    assert results == {("sq", i): float(i * i) for i in range(4)}
-    assert calls[0] == "resumed: 3 of 4 jobs done before" and calls[1:] == ["[4/4] square 3 (0.0 s)"]
-    assert set(j.read(keys)) == keys
-    # another run's journal, or no journal at all, is refused with the reason
-    other = _Journal(j.path, ReproduceSettings.quick(points=5))
-    with pytest.raises(ValueError, match=r"belongs to a run with settings .*'points': 4.*cannot resume it"):
-        other.read(keys)
-    (tmp_path / "junk.pickle").write_bytes(b"\x05\x00\x00\x00\x00\x00\x00\x00hello")
-    with pytest.raises(ValueError, match="junk.pickle is damaged at byte 0"):
-        _Journal(tmp_path / "junk.pickle", ReproduceSettings()).read(keys)
+    from processes import alive
 
-
-def test_a_stopped_runs_journal_is_not_thrown_away(tmp_path) -> None:
-    from elastica_nlp.reproduce import JOURNAL, _Journal
-
-    j = _Journal(tmp_path / JOURNAL, ReproduceSettings.quick())
-    j.open(keep=False)
-    j.close()
-    with pytest.raises(ValueError, match="holds the finished jobs of a stopped run: resume it"):
-        reproduce(tmp_path, settings=ReproduceSettings.quick(), workers=1)
-    with pytest.raises(ValueError, match="belongs to a run with settings"):
-        reproduce(tmp_path, settings=ReproduceSettings(), workers=1, resume=True)
-    assert (tmp_path / JOURNAL).exists()
+    t0 = time.monotonic()
+    while any(alive(p) for p in pids):
+        if time.monotonic() - t0 > within:
+            return False
+        time.sleep(0.1)
+    return True
 
 
 @pytest.mark.slow
-def test_killed_reproduce_resumes_to_the_same_files(quick_run, tmp_path) -> None:
-    """kill -9 during a real run: the finished jobs are on disk, --resume runs only the others and
-    writes the same bytes as the uninterrupted run; the journal is gone when the run completes."""
+def test_stopped_reproduce_keeps_its_jobs_and_resumes_to_the_same_files(quick_run, tmp_path) -> None:
+    """A real ``reproduce --quick`` with 2 workers, stopped four times and resumed (issue 20, items
+    1 and 8): Ctrl-C to the process group, SIGTERM and kill -9 while computing, a torn last line, and
+    SIGTERM while writing the files. Each stop ends the run within seconds (not at its end), every
+    job finished before the signal stays in the journal (the message counts them), no worker
+    outlives the parent or holds the journal or the folder, and the run resumed to the end writes
+    the bytes of the uninterrupted run in another folder, none of which names its folder."""
     import signal
     import subprocess
 
-    from processes import cli, run_and_stop
+    from processes import children, cli, open_files, stop_run
 
     from elastica_nlp.reproduce import JOURNAL
 
     _, want, _ = quick_run
-    out = tmp_path / "out"
-    cmd = cli("reproduce", "--quick", "--out", str(out))
+    out = tmp_path / "stopped_and_resumed"
     journal = out / JOURNAL
-    rc, _ = run_and_stop(
-        [*cmd, "--workers", "1", "-q"],
-        lambda: journal.exists() and _journal_records(journal) >= 6,  # the header and 5 jobs
-        signal.SIGKILL,
-    )
-    assert rc == -signal.SIGKILL
-    kept = _journal_records(journal) - 1
-    assert kept >= 5
-    again = subprocess.run([*cmd, "-q"], capture_output=True, text=True)
+    base = cli("reproduce", "--quick", "--out", str(out), "--workers", "2")
+    cmd = [*base, "-q"]
+    seen: dict = {}
+
+    def note_workers(proc) -> None:
+        seen["records"] = _records(journal)
+        seen["workers"] = kids = children(proc.pid)
+        assert len(kids) == 2, kids
+        for pid in kids:
+            held = open_files(pid)
+            assert str(journal) not in held and str(out) not in held, held
+
+    def stop(sig: int, more: int, *, resume: bool, group: bool = False) -> str:
+        before = _records(journal)
+        rc, err, seconds = stop_run(
+            [*cmd, *(["--resume"] if resume else [])],
+            lambda: _records(journal) >= before + more,
+            sig,
+            group=group,
+            at_signal=note_workers,
+        )
+        assert rc == {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL}[sig], err
+        assert seconds < 15.0, seconds  # stopped, not run to the end
+        assert _gone(seen["workers"]), "a worker outlived its parent"
+        assert _records(journal) >= seen["records"]  # every job finished before the signal is kept
+        return err
+
+    err = stop(signal.SIGINT, 3, resume=False, group=True)  # Ctrl-C at a terminal: to every process
+    m = re.fullmatch(r"elastica-nlp: error: interrupted: (\d+) of (\d+) jobs are done and kept in (.+); "
+                     r"continue with --resume\n", err)  # fmt: skip
+    assert m and int(m[1]) == _records(journal) and m[3] == repr(str(journal)), err
+    total = int(m[2])
+    again = subprocess.run([*cmd], capture_output=True, text=True)
     assert again.returncode == 2 and "stopped run" in again.stderr
-    resumed = subprocess.run(
-        [*cmd, "--resume", "--verbose", "--workers", "2"], capture_output=True, text=True
+
+    err = stop(signal.SIGTERM, 3, resume=True)
+    assert re.fullmatch(rf"elastica-nlp: error: terminated \(SIGTERM\): {_records(journal)} of {total} jobs "
+                        r"are done and kept in .+; continue with --resume\n", err), err  # fmt: skip
+    stop(signal.SIGKILL, 3, resume=True)
+    kept = _records(journal)
+    with open(journal, "ab") as fh:  # a line torn by the kill
+        fh.write(b'{"record":"job","key":["case",120.0,0.8,0.5,0.0],"result":{"psi_deg":12')
+    rc, err, _ = stop_run(
+        [*base, "--resume", "--verbose"], lambda: (out / "fig5_push.png").exists(), signal.SIGTERM
     )
+    assert rc == 143 and f"resumed: {kept} of {total} jobs done before" in err, err
+    assert err.splitlines()[-1] == (
+        f"elastica-nlp: error: terminated (SIGTERM) while writing the files: all {total} jobs are done and "
+        f"kept in {str(journal)!r}, but the folder is incomplete (no report.json); --resume writes the "
+        "files again without computing"
+    )
+    assert not (out / "report.json").exists() and _records(journal) == total  # the torn line cut off
+
+    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
-    assert re.search(rf"^resumed: {kept} of (\d+) jobs done before$", resumed.stderr, re.M), resumed.stderr
-    assert not journal.exists()
+    assert not journal.exists() and (out / "report.json").exists()
     names = sorted(p.name for p in want.iterdir())
     assert names == sorted(p.name for p in out.iterdir())
     assert [n for n in names if (want / n).read_bytes() != (out / n).read_bytes()] == []
+    for n in names:  # portable: the files name no folder
+        data = (out / n).read_bytes()
+        assert str(out).encode() not in data and out.name.encode() not in data, n
+    listed = json.loads((out / "report.json").read_text())["files"]
+    assert sorted([*listed, "report.json"]) == names
+
+
+def test_a_second_run_into_the_folder_is_refused_at_once(tmp_path) -> None:
+    """Another process holds the folder (here this test): the run is refused before it writes."""
+    import subprocess
+
+    from processes import cli
+
+    from elastica_nlp.folder_lock import folder_lock
+
+    (tmp_path / "notes.txt").write_text("kept\n")
+    with folder_lock(tmp_path):
+        r = subprocess.run(
+            cli("reproduce", "--quick", "--out", str(tmp_path)), capture_output=True, text=True
+        )
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "is in use by another run" in r.stderr and str(tmp_path) in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
