@@ -448,14 +448,15 @@ class Calibration:
 
     def write(self, out: str | os.PathLike, stem: str = "calibration") -> list[str]:
         """Write ``<stem>.json`` (summary), ``<stem>.csv`` (residuals) and ``<stem>.png`` (measured
-        against fitted) into the folder ``out``; returns the file names."""
+        against fitted) into the folder ``out``; returns the file names relative to ``out`` (as the
+        ``"files"`` of the command's summary list them: the folder can be moved or renamed)."""
         out = FsPath(out)
         rows, cols = self.rows()
-        files = [out / f"{stem}.json", out / f"{stem}.csv", out / f"{stem}.png"]
-        write_json(files[0], self.to_dict())
-        write_csv(files[1], rows, cols)
-        plot_calibration(self, files[2])
-        return [str(f) for f in files]
+        names = [f"{stem}.json", f"{stem}.csv", f"{stem}.png"]
+        write_json(out / names[0], self.to_dict())
+        write_csv(out / names[1], rows, cols)
+        plot_calibration(self, out / names[2])
+        return names
 
 
 def _reasons(path: Path, outputs: tuple[str, ...]) -> dict[str, str]:

@@ -426,12 +426,15 @@ def _event_lines(path: Path) -> list[str]:
     return lines
 
 
-def _print_files(summary: dict) -> None:
+def _print_files(summary: dict, out: FsPath | None) -> None:
+    """The files of a summary, named relative to ``out`` there, with the folder on the terminal."""
     for f in summary.get("files", []):
-        print(f"  wrote {f}")
+        print(f"  wrote {f if out is None else out / f}")
 
 
-def _print_max_insertion(r: CommandResult, direction: str, channel: Channel, friction: Friction) -> None:
+def _print_max_insertion(
+    r: CommandResult, direction: str, channel: Channel, friction: Friction, out: FsPath | None
+) -> None:
     d = r.summary
     sup = "C" if direction == "push" else "T"
     print(_header(f"Delta_l_max^({sup}) ({direction})", channel, friction))
@@ -453,11 +456,11 @@ def _print_max_insertion(r: CommandResult, direction: str, channel: Channel, fri
         print(si_text(r.si))
     print("  transitions (letter as in the paper's Figs 5-6):")
     print("\n".join(_event_lines(r.path)))
-    _print_files(d)
+    _print_files(d, out)
 
 
 def _print_cycle(
-    r: CommandResult, direction: str, channel: Channel, friction: Friction, seconds: float
+    r: CommandResult, direction: str, channel: Channel, friction: Friction, seconds: float, out: FsPath | None
 ) -> None:
     s, p = r.summary, r.path
     F_max = s["F_max"]
@@ -474,11 +477,17 @@ def _print_cycle(
         print(si_text(r.si))
     print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s):")
     print("\n".join(_event_lines(p)))
-    _print_files(s)
+    _print_files(s, out)
 
 
 def _print_sinusoid(
-    r: CommandResult, amplitude: float, cycles: float, channel: Channel, friction: Friction, seconds: float
+    r: CommandResult,
+    amplitude: float,
+    cycles: float,
+    channel: Channel,
+    friction: Friction,
+    seconds: float,
+    out: FsPath | None,
 ) -> None:
     s, p = r.summary, r.path
     print(_header(f"sinusoid (amplitude {amplitude:g} r_o, {cycles:g} cycles)", channel, friction))
@@ -497,7 +506,7 @@ def _print_sinusoid(
     if r.si:
         print(si_text(r.si))
     print(f"  {len(p.results)} equilibria, {len(p.events)} transitions ({seconds:.1f} s)")
-    _print_files(s)
+    _print_files(s, out)
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -537,7 +546,7 @@ def _cmd_max_insertion(args, mode: str) -> int:
     if args.json:
         _print_json(r.summary)
     else:
-        _print_max_insertion(r, args.direction, channel, friction)
+        _print_max_insertion(r, args.direction, channel, friction, args.out)
     return 0
 
 
@@ -566,7 +575,7 @@ def _cmd_cycle(args, mode: str) -> int:
     if args.json:
         _print_json(r.summary)
     else:
-        _print_cycle(r, args.direction, channel, friction, seconds)
+        _print_cycle(r, args.direction, channel, friction, seconds, args.out)
     return 0
 
 
@@ -600,7 +609,7 @@ def _cmd_sinusoid(args, mode: str) -> int:
     if args.json:
         _print_json(r.summary)
     else:
-        _print_sinusoid(r, amplitude, args.cycles, channel, friction, seconds)
+        _print_sinusoid(r, amplitude, args.cycles, channel, friction, seconds, args.out)
     return 0
 
 

@@ -248,6 +248,6 @@ def _cmd_calibrate(args, mode: str) -> int:
         + ", ".join(f"{cal.sigma[q]:.4g} {meas.unit(q)}" for q in meas.outputs)
     )
     print(f"  {cal.histories_solved} histories solved; {cal.message}")
-    for f in d.get("files", []):
-        print(f"  wrote {f}")
+    for f in d.get("files", []):  # relative to the folder in the summary
+        print(f"  wrote {args.out / f}")
     return 0

@@ -314,8 +314,8 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
             for r in rows:
                 if r["sensitivity_error"] is not None:
                     print(f"  case {r['index']}: no derivatives: {' '.join(r['sensitivity_error'].split())}")
-        for f in summary.get("files", []):
-            print(f"  wrote {f}")
+        for f in summary.get("files", []):  # relative to the folder in the summary
+            print(f"  wrote {args.out / f}")
     if errors:
         first = errors[0]
         progress.note(

@@ -2,9 +2,11 @@
 
 Each function runs one command: it calls the path driver (or the sweep), builds the summary that
 ``--json`` prints, and with ``out`` writes the command's files, whose names it lists in the
-summary under ``"files"``. :mod:`elastica_nlp.cli` parses and checks the options, shows the
-progress, calls these functions and prints their results as text or JSON; a script can call them
-directly for the same files and summaries.
+summary under ``"files"``, relative to ``out`` (POSIX separators: ``cycle_push.csv``,
+``rods/cycle_push_00_contact_outer.png``), so that a results folder can be moved, renamed or
+zipped and the same run into two folders writes the same bytes. :mod:`elastica_nlp.cli` parses
+and checks the options, shows the progress, calls these functions and prints their results as
+text or JSON; a script can call them directly for the same files and summaries.
 
 - :func:`run_max_insertion`, ``max-insertion``: ``max_insertion_<direction>.json`` and ``.csv``;
 - :func:`run_cycle`, ``cycle``: ``cycle_<direction>.csv``, ``.json`` and ``.png``;
@@ -38,7 +40,7 @@ from .stepper import StepperError
 from .sweep import SweepRun, columns, sweep
 from .units import PhysicalSetup, add_si_columns, si_report
 
-__all__ = ["CommandResult", "run_max_insertion", "run_cycle", "run_sinusoid", "run_sweep"]
+__all__ = ["CommandResult", "run_max_insertion", "run_cycle", "run_sinusoid", "run_sweep", "relative_name"]
 
 #: what the commands take as ``progress``: a line per driver message (and a bar to advance)
 ProgressArg = Callable[[str], None] | Progress | None
@@ -51,7 +53,8 @@ class CommandResult:
     Attributes
     ----------
     summary : dict
-        The summary ``--json`` prints (with ``out``, ``"files"`` lists the files written).
+        The summary ``--json`` prints (with ``out``, ``"files"`` lists the files written, relative
+        to ``out``).
     path : Path
         The computed path (its located transitions, for the text output).
     si : dict
@@ -64,17 +67,32 @@ class CommandResult:
     si: dict
 
 
+def relative_name(f: str | os.PathLike, out: str | os.PathLike) -> str:
+    """The name of the file ``f`` relative to the folder ``out`` (POSIX separators), as result files
+    list it; a file outside ``out`` keeps the name it was given."""
+    f, out = FsPath(f), FsPath(out)
+    for a, b in ((f, out), (f.resolve(), out.resolve())):
+        try:
+            return a.relative_to(b).as_posix()
+        except ValueError:
+            continue
+    return os.fspath(f)
+
+
 def _write_rods(path: Path, out: FsPath | None, stem: str) -> list[str]:
-    """The rod in its channel at every located transition, one PNG each in ``out``/rods."""
+    """The rod in its channel at every located transition, one PNG each in ``out``/rods (the names
+    relative to ``out``)."""
     if out is None:
         return []
     from .plotting import plot_rod
 
     files = []
     for k, e in enumerate(path.events):
-        f = out / "rods" / f"{stem}_{k:02d}_{e.kind}.png"
-        plot_rod(e.result, f, title=f"{path.channel.label}\n{e.kind} at input {e.input:+.6g}: {e.after}")
-        files.append(str(f))
+        name = f"rods/{stem}_{k:02d}_{e.kind}.png"
+        plot_rod(
+            e.result, out / name, title=f"{path.channel.label}\n{e.kind} at input {e.input:+.6g}: {e.after}"
+        )
+        files.append(name)
     return files
 
 
@@ -102,8 +120,8 @@ def _folder(out: str | os.PathLike | None) -> FsPath | None:
     return None if out is None else FsPath(out)
 
 
-def _with_checkpoint(files: list[str], checkpoint: str | os.PathLike | None) -> list[str]:
-    return files if checkpoint is None else [*files, str(checkpoint)]
+def _with_checkpoint(files: list[str], checkpoint: str | os.PathLike | None, out: FsPath) -> list[str]:
+    return files if checkpoint is None else [*files, relative_name(checkpoint, out)]
 
 
 def run_max_insertion(
@@ -168,8 +186,8 @@ def run_max_insertion(
         write_json(stem.with_suffix(".json"), d)
         m.path.to_csv(stem.with_suffix(".csv"))
         add_si_columns(stem.with_suffix(".csv"), setup)
-        files = [str(stem.with_suffix(".json")), str(stem.with_suffix(".csv"))]
-        d["files"] = _with_checkpoint(files, checkpoint) + _write_rods(m.path, out, stem.name)
+        files = [f"{stem.name}.json", f"{stem.name}.csv"]
+        d["files"] = _with_checkpoint(files, checkpoint, out) + _write_rods(m.path, out, stem.name)
     return CommandResult(d, m.path, si)
 
 
@@ -261,8 +279,8 @@ def run_cycle(
         p.to_csv(stem.with_suffix(".csv"))
         add_si_columns(stem.with_suffix(".csv"), setup)
         plot_cycle(p, stem.with_suffix(".png"))
-        files = [str(stem.with_suffix(x)) for x in (".csv", ".json", ".png")]
-        s["files"] = _with_checkpoint(files, checkpoint) + _write_rods(p, out, stem.name)
+        files = [f"{stem.name}{x}" for x in (".csv", ".json", ".png")]
+        s["files"] = _with_checkpoint(files, checkpoint, out) + _write_rods(p, out, stem.name)
         write_json(stem.with_suffix(".json"), s)
     return CommandResult(s, p, si)
 
@@ -372,8 +390,8 @@ def run_sinusoid(
         write_paths_csv(out / "sinusoid.csv", [p], [t])
         add_si_columns(out / "sinusoid.csv", setup)
         plot_sinusoid(p, out / "sinusoid.png", amplitude=amplitude)
-        files = [str(out / f"sinusoid.{x}") for x in ("csv", "json", "png")]
-        s["files"] = _with_checkpoint(files, checkpoint) + _write_rods(p, out, "sinusoid")
+        files = [f"sinusoid.{x}" for x in ("csv", "json", "png")]
+        s["files"] = _with_checkpoint(files, checkpoint, out) + _write_rods(p, out, "sinusoid")
         write_json(out / "sinusoid.json", s)
     return CommandResult(s, p, si)
 
@@ -409,7 +427,7 @@ def run_sweep(
     dict
         ``kind``, ``run`` (its settings), ``cases`` and ``errors`` (cases without an answer),
         the set-up under ``physical``, ``units``, ``columns``, the ``rows`` in case order, and
-        with ``stem`` the ``files``.
+        with ``stem`` the ``files`` (names relative to the stem's folder).
     """
     setup = check_optional("setup", setup, PhysicalSetup)
     stem = None if stem is None else FsPath(stem)
@@ -441,5 +459,5 @@ def run_sweep(
     if stem is not None:
         write_csv(stem.with_suffix(".csv"), rows, cols)
         write_json(stem.with_suffix(".json"), summary)
-        summary["files"] = [str(stem.with_suffix(x)) for x in (".jsonl", ".csv", ".json")]
+        summary["files"] = [f"{stem.name}{x}" for x in (".jsonl", ".csv", ".json")]  # beside each other
     return summary

@@ -420,7 +420,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "exit_ok": ok_a and ok_b,
             "workers": args.workers,
             "units": {**UNITS, "dl_max": "r_o", "mu": "dimensionless"},
-            "files": [f"{stem}.csv", f"{stem}.json", str(png), str(args.out / "fig9_11_sweep.jsonl")],
+            # relative to the output folder: the folder can be moved or renamed
+            "files": [f"{stem.name}.csv", f"{stem.name}.json", Path(png).name, "fig9_11_sweep.jsonl"],
         },
     )
 

@@ -38,17 +38,22 @@ def test_max_insertion_is_what_the_cli_prints_and_writes_the_files_it_lists(tmp_
 
     assert main(["max-insertion", "--json", "--quiet", "--out", str(cli)]) == 0
     printed = json.loads(capsys.readouterr().out)
-    # the same summary; the CLI's files are in its folder, with its checkpoint after the CSV
+    # the same summary; the files relative to the folder, the CLI's checkpoint after the CSV
     files = printed.pop("files")
-    assert files[2] == str(cli / "max_insertion_push.checkpoint.jsonl")
-    assert [f.replace(str(cli), str(lib)) for f in files[:2] + files[3:]] == r.summary["files"]
+    assert files[2] == "max_insertion_push.checkpoint.jsonl"
+    assert files[:2] + files[3:] == r.summary["files"]
     assert printed == _as_printed({k: v for k, v in r.summary.items() if k != "files"})
 
     json_file, csv_file, *rods = r.summary["files"]
-    assert json.loads(Path(json_file).read_text()) == printed  # the JSON file: the summary without the files
-    assert Path(csv_file).read_text().startswith("step,")
-    assert len(rods) == len(r.path.events) and all(Path(f).read_bytes()[:8] == PNG_MAGIC for f in rods)
-    assert sorted(str(p) for p in lib.rglob("*") if p.is_file()) == sorted(r.summary["files"])
+    assert (
+        json.loads((lib / json_file).read_text()) == printed
+    )  # the JSON file: the summary without the files
+    assert (lib / csv_file).read_text().startswith("step,")
+    assert len(rods) == len(r.path.events) and all((lib / f).read_bytes()[:8] == PNG_MAGIC for f in rods)
+    assert all(f.startswith("rods/") for f in rods)
+    assert sorted(p.relative_to(lib).as_posix() for p in lib.rglob("*") if p.is_file()) == sorted(
+        r.summary["files"]
+    )
 
 
 def test_cycle_in_si_and_without_files(capsys) -> None:
@@ -66,6 +71,32 @@ def test_sweep_summary_and_files(tmp_path, capsys) -> None:
     assert capsys.readouterr() == ("", "")
     assert (s["cases"], s["errors"]) == (2, 0)
     assert [r["outcome"] for r in s["rows"]] == ["slips_at_once", "slips"]
-    assert s["files"] == [str(tmp_path / f"sw.{x}") for x in ("jsonl", "csv", "json")]
+    assert s["files"] == [f"sw.{x}" for x in ("jsonl", "csv", "json")]  # beside each other
     written = json.loads((tmp_path / "sw.json").read_text())
     assert written == _as_printed({k: v for k, v in s.items() if k != "files"})
+
+
+def _snapshot(folder: Path) -> dict:
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def test_the_same_run_into_two_folders_writes_the_same_bytes(tmp_path, capsys) -> None:
+    """Portable results (issue 15, item 2): a cycle (with its checkpoint and rods) and a sweep into
+    folders of different names give byte-identical files, none of which names the folder; the
+    terminal lines name the files in full."""
+    folders = [tmp_path / "first_run", tmp_path / "elsewhere" / "second"]
+    for out in folders:
+        assert main(["cycle", "--dF", "0.5", "--out", str(out), "-q"]) == 0
+        assert str(out / "cycle_push.csv") in capsys.readouterr().out
+        assert main(["sweep", "max-insertion", "--mu-clamp", "0.1", "0.2", "--out", str(out), "-q"]) == 0
+        assert str(out / "sweep_max_insertion.json") in capsys.readouterr().out
+    a, b = (_snapshot(f) for f in folders)
+    assert a == b and any(k.startswith("rods/") for k in a) and "cycle_push.checkpoint.jsonl" in a
+    for out in folders:
+        for name, data in _snapshot(out).items():
+            for word in (str(out), str(out.resolve()), out.name):
+                assert word.encode() not in data, (name, word)
+    files = json.loads(a["cycle_push.json"])["files"]
+    assert sorted(files) == sorted(k for k in a if k.startswith(("cycle_push", "rods/")))
