@@ -594,6 +594,12 @@ def _run(out: FsPath, settings: ReproduceSettings, workers: int, report: Any, re
         )
     keep = resume and journal.path.exists()
     done_before, end = journal.read(j.spec() for j in jobs) if keep else ({}, 0)
+    try:
+        check_interrupt()  # a stop while the journal was read: before anything changes
+    except KeyboardInterrupt:
+        raise ReproduceInterrupted(
+            f"{_stopped(' before the run started')}: nothing in {str(out)!r} was changed", _signal_name()
+        ) from None
     if report is not None:
         report.set_total(len(jobs))
         report(f"reproduce: {len(jobs)} jobs on {workers} worker(s)")
@@ -617,6 +623,10 @@ def _run(out: FsPath, settings: ReproduceSettings, workers: int, report: Any, re
         )
     except KeyboardInterrupt:
         journal.close()
+        if not journal.path.exists():  # stopped before the journal was started
+            raise ReproduceInterrupted(
+                f"{_stopped('')} before any job finished: nothing to resume", _signal_name()
+            ) from None
         raise ReproduceInterrupted(
             f"{_stopped('')}: {journal.jobs} of {len(jobs)} jobs are done and kept in "
             f"{str(journal.path)!r}; continue with --resume",

@@ -69,8 +69,8 @@ JOURNAL = "reproduce_jobs.jsonl"
 #: the journal of elastica_nlp before the JSON journal (pickles): never read
 OLD_JOURNAL = "reproduce_jobs.pickle"
 JOURNAL_FORMAT = "elastica_nlp.reproduce_journal/1"
-#: the largest journal read [bytes]; the default run's is about 60 MB, the --quick run's 10 MB
-MAX_JOURNAL_BYTES = 1 << 30
+#: the largest journal read [bytes]; the default run's is about 10 MB, the --quick run's 4 MB
+MAX_JOURNAL_BYTES = 256 * 2**20
 
 _JOB_KEYS = ("record", "key", "result", "seconds", "sha256")
 _HEADER_KEYS = ("record", "format", "package_version", "libraries", "settings")
@@ -101,10 +101,11 @@ def _digest(key: object, result: object, seconds: object) -> str:
 
 # -- result records by job kind -----------------------------------------------------------------------
 class _Type:
-    """A check of one field: ``ok(value)`` and what it expects, for the message."""
+    """A check of one field: ``ok(value)`` and what it expects, for the message; ``item``: the schema
+    of the objects of a list field."""
 
-    def __init__(self, ok: Callable[[object], bool], text: str) -> None:
-        self.ok, self.text = ok, text
+    def __init__(self, ok: Callable[[object], bool], text: str, item: dict | None = None) -> None:
+        self.ok, self.text, self.item = ok, text, item
 
 
 def _is_num(v: object) -> bool:
@@ -133,33 +134,30 @@ CONTACT = _one_of(c.value for c in Contact)
 
 
 def _list_of(item: _Type | dict) -> _Type:
-    def ok(v: object) -> bool:
-        if not isinstance(v, list):
-            return False
-        for x in v:
-            if isinstance(item, dict):
-                _check_object("", x, item)
-            elif not item.ok(x):
-                return False
-        return True
-
-    return _Type(ok, f"a list of {'objects' if isinstance(item, dict) else item.text}")
+    if isinstance(item, dict):  # a list of objects: each checked by _check_object
+        return _Type(lambda v: isinstance(v, list), "a list of objects", item)
+    return _Type(lambda v: isinstance(v, list) and all(item.ok(x) for x in v), f"a list of {item.text}")
 
 
 def _check_object(what: str, d: object, schema: dict) -> dict:
-    """``d`` if it is an object with exactly the fields of ``schema``, each of its type."""
+    """``d`` if it is an object with exactly the fields of ``schema``, each of its type (``what``
+    names it in messages: "" for the result itself, "meta", "below", "evaluations[2]")."""
     if not isinstance(d, dict):
-        raise ValueError(f"{what or 'an entry'} must be an object, got {describe(d)}")
+        raise ValueError(f"{what or 'the result'} must be an object, got {describe(d)}")
     missing = [k for k in schema if k not in d]
     extra = [k for k in d if k not in schema]
     if missing or extra:
         why = f"lacks {', '.join(missing)}" if missing else f"has unknown field(s) {', '.join(extra[:5])}"
-        raise ValueError(f"{what or 'an entry'} {why}")
+        raise ValueError(f"{what or 'the result'} {why}")
     for k, t in schema.items():
+        name = f"{what}.{k}" if what else k
         if isinstance(t, dict):
-            _check_object(f"{what}.{k}" if what else k, d[k], t)
+            _check_object(name, d[k], t)
         elif not t.ok(d[k]):
-            raise ValueError(f"{what + '.' if what else ''}{k} must be {t.text}, got {describe(d[k])}")
+            raise ValueError(f"{name} must be {t.text}, got {describe(d[k])}")
+        elif t.item is not None:
+            for i, x in enumerate(d[k]):  # type: ignore[arg-type]
+                _check_object(f"{name}[{i}]", x, t.item)
     return d
 
 
@@ -200,15 +198,6 @@ _SINUSOID_META = {"final_state": INT, "amplitude": NUM, "cycles": NUM, "steps_pe
                   "t": _list_of(NUM), "stuck_fraction": NUM}  # fmt: skip
 _INSERTION_META = {"outcome": OUTCOME, "reason": STR}
 
-#: per job kind (the key's first entry): how its result is recorded
-_PATHS = {"cycle": ("load_unload", Control.FORCE, _CYCLE_META), "sinusoid": ("sinusoid", Control.DISPLACEMENT,
-          _SINUSOID_META)}  # fmt: skip
-#: plain results: one schema, or one per value of their "found"
-_PLAIN: dict[str, dict] = {"threshold": _THRESHOLD, "case": _CASE}
-_FOUND: dict[str, dict] = {"onset": _ONSET, "line": _LINE}
-#: the job kinds (the first entry of a job's key)
-KINDS = (*_PATHS, "text", *_PLAIN, *_FOUND)
-
 
 def _same(a: object, b: object) -> bool:
     """Equal and of the same JSON type (0.5 is not the integer 0, true is not 1)."""
@@ -219,44 +208,6 @@ def _expect(what: str, got: dict, expect: dict) -> None:
     for k, want in expect.items():
         if not _same(got.get(k), want):
             raise ValueError(f"{what}{k} is {got.get(k)!r}, this job has {want!r}")
-
-
-def encode(kind: str, result: Any) -> object:
-    """The JSON-ready record of a job's result (``kind``: the first entry of its key)."""
-    if kind in _PATHS:
-        return result.to_record()
-    if kind == "text":
-        return result.to_record()
-    if kind in _PLAIN or kind in _FOUND:
-        return result
-    raise ValueError(f"unknown job kind {kind!r}")
-
-
-def decode(kind: str, record: object, expect: dict) -> Any:
-    """The result of a job of ``kind`` from its record, checked field by field against the type
-    of that kind's result and against ``expect`` (:class:`JobSpec`); ValueError naming what is
-    wrong. The states of paths are verified again."""
-    if kind in _PATHS:
-        path_kind, control, meta = _PATHS[kind]
-        _check_path(record, path_kind, control, meta, expect)
-        return path_from_record(record)
-    if kind == "text":
-        if not isinstance(record, dict):
-            raise ValueError(f"the result must be a maximal-insertion record, got {describe(record)}")
-        direction = expect.get("direction", "push")
-        if record.get("direction") != direction:
-            raise ValueError(f"direction is {record.get('direction')!r}, this job has {direction!r}")
-        _check_path(record.get("path"), "max_insertion", Control.FORCE, _INSERTION_META, expect)
-        return max_insertion_from_record(record)
-    if kind in _PLAIN:
-        _check_object("", record, _PLAIN[kind])
-    elif kind in _FOUND:
-        found = isinstance(record, dict) and record.get("found") is True
-        _check_object("", record, _FOUND[kind][found])
-    else:
-        raise ValueError(f"unknown job kind {kind!r}")
-    _expect("", record, expect)  # type: ignore[arg-type]
-    return record
 
 
 def _check_path(record: object, kind: str, control: Control, meta: dict, expect: dict) -> None:
@@ -275,6 +226,77 @@ def _check_path(record: object, kind: str, control: Control, meta: dict, expect:
             )
     _check_object("meta", record.get("meta"), meta)
     _expect("meta.", record["meta"], expect.get("meta", {}))
+
+
+@dataclass(frozen=True)
+class _Codec:
+    """How the result of one kind of job is recorded (``encode``) and read back (``decode(record,
+    expect)``, checked field by field and against the job's :attr:`JobSpec.expect`)."""
+
+    encode: Callable[[Any], object]
+    decode: Callable[[object, dict], Any]
+
+
+def _path_codec(kind: str, control: Control, meta: dict) -> _Codec:
+    def decode(record: object, expect: dict) -> Any:
+        _check_path(record, kind, control, meta, expect)
+        return path_from_record(record)
+
+    return _Codec(lambda path: path.to_record(), decode)
+
+
+def _decode_insertion(record: object, expect: dict) -> Any:
+    if not isinstance(record, dict):
+        raise ValueError(f"the result must be a maximal-insertion record, got {describe(record)}")
+    direction = expect.get("direction", "push")
+    if record.get("direction") != direction:
+        raise ValueError(f"direction is {record.get('direction')!r}, this job has {direction!r}")
+    _check_path(record.get("path"), "max_insertion", Control.FORCE, _INSERTION_META, expect)
+    return max_insertion_from_record(record)
+
+
+def _plain_codec(schemas: dict, found: bool = False) -> _Codec:
+    """A plain object (``found``: one schema per value of its field "found")."""
+
+    def decode(record: object, expect: dict) -> Any:
+        schema = schemas[isinstance(record, dict) and record.get("found") is True] if found else schemas
+        _check_object("", record, schema)
+        _expect("", record, expect)  # type: ignore[arg-type]
+        return record
+
+    return _Codec(lambda d: d, decode)
+
+
+#: per job kind (the first entry of a job's key): how its result is recorded
+_CODECS = {
+    "cycle": _path_codec("load_unload", Control.FORCE, _CYCLE_META),
+    "sinusoid": _path_codec("sinusoid", Control.DISPLACEMENT, _SINUSOID_META),
+    "text": _Codec(lambda m: m.to_record(), _decode_insertion),
+    "threshold": _plain_codec(_THRESHOLD),
+    "case": _plain_codec(_CASE),
+    "onset": _plain_codec(_ONSET, found=True),
+    "line": _plain_codec(_LINE, found=True),
+}
+#: the job kinds
+KINDS = tuple(_CODECS)
+
+
+def _codec(kind: object) -> _Codec:
+    if not isinstance(kind, str) or kind not in _CODECS:
+        raise ValueError(f"unknown job kind {kind!r} (expected one of {', '.join(KINDS)})")
+    return _CODECS[kind]
+
+
+def encode(kind: str, result: Any) -> object:
+    """The JSON-ready record of a job's result (``kind``: the first entry of its key)."""
+    return _codec(kind).encode(result)
+
+
+def decode(kind: str, record: object, expect: dict) -> Any:
+    """The result of a job of ``kind`` from its record, checked field by field against the type
+    of that kind's result and against ``expect`` (:class:`JobSpec`); ValueError naming what is
+    wrong. The states of paths are verified again."""
+    return _codec(kind).decode(record, expect)
 
 
 # -- the file ----------------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """Files are data (issue 15, item 1): executable payloads planted under every name the library reads
 in a results folder are never run. Each is a pickle whose unpickling would create a marker file, a
-file of Python code that would do the same, or a JSON header line followed by that pickle; the
+file of Python code that would do the same, that pickle length-prefixed as the journal of earlier
+versions framed its records (which they unpickled), or a JSON header line followed by it; the
 commands that read the name (``reproduce --resume``, the path commands and ``sweep`` with
 ``--resume``) refuse it with one line naming the file, create no marker and change no byte of the
 folder.
@@ -9,6 +10,7 @@ folder.
 from __future__ import annotations
 
 import pickle
+import struct
 
 import pytest
 
@@ -46,6 +48,9 @@ def _payload(kind: str, marker: str) -> bytes:
         return pickle.dumps(_Payload(marker))
     if kind == "python":
         return code.encode()
+    if kind == "framed pickle":
+        payload = pickle.dumps(_Payload(marker))
+        return struct.pack("<Q", len(payload)) + payload
     return (
         b'{"record": "header", "format": "elastica_nlp.checkpoint/1"}\n'
         + pickle.dumps(_Payload(marker))
@@ -57,7 +62,7 @@ def _snapshot(folder) -> dict:
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))}
 
 
-@pytest.mark.parametrize("kind", ["pickle", "python", "header and pickle"])
+@pytest.mark.parametrize("kind", ["pickle", "python", "framed pickle", "header and pickle"])
 @pytest.mark.parametrize("name", list(READERS))
 def test_a_planted_payload_is_refused_and_never_run(tmp_path, capsys, name, kind) -> None:
     marker = tmp_path / "marker"

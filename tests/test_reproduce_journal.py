@@ -4,9 +4,11 @@ run written and read back exactly, a torn last line dropped and cut off before a
 kind of damage refused with one line naming the file and changing nothing, the old pickle journal
 never read, and a Ctrl-C that stops the pool at once with every finished job recorded.
 
-The jobs used are the two Section 6 maximal insertions, three Figs 9-11 cases and the Fig. 6 cycle
-with mu_l = 0 of ``ReproduceSettings.quick()`` (about 2 s together); the states of their paths are
-verified again when read (elastica_nlp.state).
+The jobs used are the two Section 6 maximal insertions, three Figs 9-11 cases, the Fig. 6 cycle
+with mu_l = 0, the threshold-amplitude bisection and the ● and ■ of psi = 150 deg, eta = 0.8,
+mu_l = 0.5 of ``ReproduceSettings.quick()`` (about 6 s together): a job of every kind but the
+sinusoids (the same path records as the cycles). The states of their paths are verified again
+when read (elastica_nlp.state).
 """
 
 from __future__ import annotations
@@ -30,7 +32,14 @@ from elastica_nlp.reproduce_journal import JOURNAL, OLD_JOURNAL, JobJournal, Jou
 QUICK = ReproduceSettings.quick()
 JOBS = _jobs(QUICK)
 SPECS = [j.spec() for j in JOBS]
-PICK = [("text", 165.0, 0.3), ("text", 120.0, 0.3), ("cycle", "pull", 0.0)]
+PICK = [
+    ("text", 165.0, 0.3),
+    ("text", 120.0, 0.3),
+    ("cycle", "pull", 0.0),
+    ("threshold",),
+    ("onset", 150.0, 0.8, 0.5),
+    ("line", 150.0, 0.8, 0.5),
+]
 
 
 def _picked() -> list[_Job]:
@@ -179,6 +188,17 @@ DAMAGE = {
     "a meta of the wrong type": (_on("cycle", _set("result", "meta", "B_slipped", value=1)), "B_slipped"),
     "an event out of range": (_on("cycle", _set("result", "events", 0, "result", value=10**6)), "event 0"),
     "a state that is no equilibrium": (_on("text", _nudge_state), "does not verify"),
+    "a ● found without its bracket": (_on("onset", _set("result", "lo", value=None)), "lo must be a number"),
+    "a ■ of another curve": (_on("line", _set("result", "eta", value=0.7)), "eta is 0.7, this job has 0.8"),
+    "a ■ side without its contact": (
+        _on("line", _set("result", "below", "contact", value=1)),
+        "below.contact",
+    ),
+    "a bisection of another tol": (_on("threshold", _set("result", "tol", value=0.5)), "tol is 0.5"),
+    "an evaluation that is not one": (
+        _on("threshold", _set("result", "evaluations", 0, value=3)),
+        "evaluations",
+    ),
 }
 
 
@@ -343,3 +363,17 @@ def test_workers_hold_neither_the_journal_nor_the_folder(tmp_path) -> None:
         fh[0].close()
     for _, files in seen.records:
         assert str(held) not in files and str(tmp_path) not in files, files
+
+
+def test_sigterm_stops_like_a_deferred_ctrl_c() -> None:
+    from elastica_nlp.interrupt import check_interrupt, terminate_as_interrupt, terminated
+
+    reached = []
+    with pytest.raises(KeyboardInterrupt), deferred_interrupts(), terminate_as_interrupt():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)
+        reached.append("after the signal")  # not stopped here (it could be inside a solve)
+        check_interrupt()
+        reached.append("after the check")
+    assert reached == ["after the signal"] and terminated()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
