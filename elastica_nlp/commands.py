@@ -280,7 +280,7 @@ def run_cycle(
         add_si_columns(stem.with_suffix(".csv"), setup)
         plot_cycle(p, stem.with_suffix(".png"))
         files = [f"{stem.name}{x}" for x in (".csv", ".json", ".png")]
-        s["files"] = _with_checkpoint(files, checkpoint, out) + _write_rods(p, out, stem.name)
+        s["files"] = _with_checkpoint(files, checkpoint, stem.parent) + _write_rods(p, out, stem.name)
         write_json(stem.with_suffix(".json"), s)
     return CommandResult(s, p, si)
 

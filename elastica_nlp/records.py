@@ -40,6 +40,7 @@ from .inputs import Friction, SolverOptions
 from .patterns import Contact, Control
 
 if TYPE_CHECKING:
+    from .equilibrium import StepResult
     from .paths import MaxInsertion, Path
 
 __all__ = [
@@ -182,12 +183,11 @@ def path_from_record(d: object, options: SolverOptions | None = None) -> Path:
     kind = _text("path kind", d["kind"])
     control = check_enum("path control", d["control"], Control)
     channel = channel_from_dict(d["channel"])
-    friction = _fields("path friction", d["friction"], ("mu_wall", "mu_clamp"))
-    friction = Friction(**friction)
+    friction = Friction(**_fields("path friction", d["friction"], ("mu_wall", "mu_clamp")))
     raw = d["results"]
     if not isinstance(raw, list) or not raw:
         raise ValueError(f"path results must be a non-empty list of states, got {describe(raw)}")
-    results = []
+    results: list[StepResult] = []
     for i, s in enumerate(raw):
         if isinstance(s, int) and not isinstance(s, bool):
             results.append(results[_index(f"path result {i} (a repeat)", s, i)])

@@ -684,11 +684,11 @@ def _write(
 
     rows: list[Row] = []
     cycles = {(k[1], k[2]): v for k, v in results.items() if k[0] == "cycle"}
-    for direction, fig in (("push", "fig5_push"), ("pull", "fig6_pull")):
+    for direction, name in (("push", "fig5_push"), ("pull", "fig6_pull")):
         paths = [cycles[(direction, mu)] for mu in (0.0, 0.5)]
         for p in paths:
             rows += cycle_rows(p, paper_case=True)
-        wrote(write_cycle_figure(out, fig, paths))
+        wrote(write_cycle_figure(out, name, paths))
     rows += cycle_comparison_rows(cycles)
 
     fig7 = results[("sinusoid", MU_CLAMP)]
