@@ -13,7 +13,10 @@ unpickled or evaluated. The readers here are the common first layer of every suc
   is returned apart, so that a writer can truncate it before appending);
 - TOML is parsed by ``tomllib`` with the same limits on integers and depth;
 - :func:`parse_decimal` reads one number written as a plain ASCII decimal (``1.5``, ``-2e-3``),
-  refusing what Python's ``float()`` would also take (``1_2``, Arabic-Indic digits, ``nan``).
+  refusing what Python's ``float()`` would also take (``1_2``, Arabic-Indic digits, ``nan``);
+- :func:`with_checksum` and :func:`check_checksum` seal a record (one JSON object of a JSON Lines
+  file) with the SHA-256 of its canonical JSON, so that accidental damage to a line that still
+  parses (a flipped digit, a line edited by hand) is found on read.
 
 Every error is one line that names the file and what is wrong; the readers change nothing on
 disk. The checks of each format's content (types, ranges, version) are done by its own module
@@ -22,6 +25,7 @@ on the structures returned here.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -37,9 +41,14 @@ __all__ = [
     "parse_json",
     "read_json",
     "read_jsonl",
+    "read_jsonl_lines",
     "read_toml",
     "parse_decimal",
     "check_depth",
+    "canonical_json",
+    "with_checksum",
+    "check_checksum",
+    "key_difference",
 ]
 
 #: deepest nesting of arrays and objects (tables) accepted in any data file
@@ -182,12 +191,75 @@ def read_jsonl(
 ) -> tuple[list[object], int, bool]:
     """The complete lines of a JSON Lines file: (values, bytes they take, whether a torn last line
     (no newline: cut off by a stop) follows them). A bad complete line is an error naming it."""
+    values, _, end, torn = read_jsonl_lines(path, what, max_bytes=max_bytes)
+    return values, end, torn
+
+
+def read_jsonl_lines(
+    path: str | os.PathLike, what: str, *, max_bytes: int = DEFAULT_MAX_BYTES
+) -> tuple[list[object], list[int], int, bool]:
+    """As :func:`read_jsonl`, with the byte offset at which each complete line starts (a writer
+    that continues the file after its ``k``-th line truncates it at ``offsets[k]``):
+    (values, offsets, bytes the complete lines take, whether a torn last line follows)."""
     data = read_data(path, what, max_bytes=max_bytes)
     end = data.rfind(b"\n") + 1
-    values = []
+    values, offsets = [], []
+    pos = 0
     for i, line in enumerate(data[:end].split(b"\n")[:-1], start=1):
+        offsets.append(pos)
+        pos += len(line) + 1
         values.append(parse_json(line, f"{what} {_where(path)}, line {i}"))
-    return values, end, end < len(data)
+    return values, offsets, end, end < len(data)
+
+
+def key_difference(got: object, want: object) -> str:
+    """'unexpected a, b; no c': how the keys ``got`` differ from the keys ``want`` (for messages)."""
+    extra, missing = sorted(set(got) - set(want)), sorted(set(want) - set(got))  # type: ignore[call-overload]
+    parts = ([f"unexpected {', '.join(map(str, extra))}"] if extra else []) + (
+        [f"no {', '.join(map(str, missing))}"] if missing else []
+    )
+    return "; ".join(parts)
+
+
+#: the key of a record's checksum (:func:`with_checksum`)
+CHECKSUM_KEY = "checksum"
+
+
+def canonical_json(obj: object) -> str:
+    """The canonical text of a JSON value: keys sorted, no blanks, ASCII, floats as ``repr`` (which
+    reads back exactly), so that equal values have equal text whoever wrote them."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def _digest(record: dict) -> str:
+    body = {k: v for k, v in record.items() if k != CHECKSUM_KEY}
+    return "sha256:" + hashlib.sha256(canonical_json(body).encode("ascii")).hexdigest()
+
+
+def with_checksum(record: dict) -> dict:
+    """``record`` with the field ``"checksum": "sha256:<hex>"``, the SHA-256 of its canonical JSON
+    (:func:`canonical_json`) without that field."""
+    return {**{k: v for k, v in record.items() if k != CHECKSUM_KEY}, CHECKSUM_KEY: _digest(record)}
+
+
+def check_checksum(record: object, where: str) -> dict:
+    """``record`` (a JSON object read from a file) without its checksum, if the checksum is there
+    and right; else a one-line :class:`DataFileError` starting with ``where`` (the file and line).
+
+    The checksum finds accidental damage (a changed digit, a line edited by hand); someone who
+    edits a line and computes the checksum again is not stopped by it: the reader of each format
+    also checks that the records agree with each other and with what they are derived from.
+    """
+    if not isinstance(record, dict):
+        raise DataFileError(f"{where}: not a JSON object but {type(record).__name__}")
+    saved = record.get(CHECKSUM_KEY)
+    if saved is None:
+        raise DataFileError(f"{where}: the record has no {CHECKSUM_KEY!r}")
+    if not isinstance(saved, str) or saved != _digest(record):
+        raise DataFileError(
+            f"{where}: the checksum does not match the record (the line was changed after it was written)"
+        )
+    return {k: v for k, v in record.items() if k != CHECKSUM_KEY}
 
 
 def read_toml(path: str | os.PathLike, what: str, *, max_bytes: int = 4 * 2**20) -> dict:
