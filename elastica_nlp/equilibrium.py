@@ -179,12 +179,7 @@ class StepResult:
     @property
     def label(self) -> str:
         """Human-readable pattern label, e.g. 'sliding point contact (slide+), outer wall; B stuck'."""
-        clamp = {
-            ClampMode.STICK: "B stuck",
-            ClampMode.SLIP_OUT: "B slipping out",
-            ClampMode.SLIP_IN: "B slipping in",
-        }
-        return f"{self.pattern.describe(self.wall_mode)}; {clamp[self.clamp_mode]}"
+        return result_label(self.pattern, self.wall_mode, self.clamp_mode)
 
     def to_guess(self) -> Guess:
         return Guess(dict(self.values), self.shape)
@@ -247,6 +242,18 @@ class StepResult:
             "values": {k: (None if not math.isfinite(v) else v) for k, v in self.values.items()},
             "verification": self.verification.to_dict(),
         }
+
+
+_CLAMP_LABEL = {
+    ClampMode.STICK: "B stuck",
+    ClampMode.SLIP_OUT: "B slipping out",
+    ClampMode.SLIP_IN: "B slipping in",
+}
+
+
+def result_label(pattern: Pattern, wall_mode: WallMode | None, clamp_mode: ClampMode) -> str:
+    """The label of an equilibrium of ``pattern`` in these friction modes (:attr:`StepResult.label`)."""
+    return f"{pattern.describe(wall_mode)}; {_CLAMP_LABEL[clamp_mode]}"
 
 
 class EquilibriumError(RuntimeError):

@@ -19,8 +19,13 @@ channel shapes can be added without a new format.
 
 Loading (:func:`result_from_state`) trusts nothing: the fields must all be there, the inputs
 must be those of the caller (a ``ValueError`` names what differs), the vectors must have the
-sizes of the pattern's NLP and be finite, and the equilibrium is verified again independently
-(:mod:`elastica_nlp.verify`); a state that does not verify is refused.
+sizes of the pattern's NLP and be finite, the friction modes must be ones the solver gives the
+pattern and control, every number in ``values`` must be the one the solution vector ``x`` gives
+(recomputed as the solver does, bit for bit: ``dl = dl_A - dl_B``, ``mu = T_C / R_C``, ...), and
+the equilibrium is verified again independently (:mod:`elastica_nlp.verify`); a state that does
+not verify is refused. What cannot be recomputed without solving again is only checked for its
+type: the multipliers ``lam_x``, ``lam_g`` (they warm-start the next solve), the branch tangent, the
+solver's ``status`` and ``solves`` (its iteration counts).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import numpy as np
 from ._validate import check_enum, check_instance, describe
 from ._version import __version__
 from .channels import Channel
+from .datafile import key_difference
 from .inputs import Discretisation, Friction, SolverOptions, Wall
 from .nlp import get_problem
 from .patterns import ClampMode, Contact, Control, Pattern, WallMode
@@ -137,6 +143,116 @@ def _number(name: str, value: object) -> float:
     return float(value)
 
 
+def _check_modes(pattern: Pattern, control: Control, wall_mode: WallMode | None, clamp_mode: ClampMode):
+    """The friction modes :func:`~elastica_nlp.solve_equilibrium` gives a pattern and control: a wall
+    mode exactly when there is a wall contact, B stuck under force control."""
+    if (wall_mode is None) != (pattern.contact is Contact.NONE):
+        raise ValueError(
+            f"state has wall_mode {None if wall_mode is None else wall_mode.value!r} with the "
+            f"{pattern.contact.value!r} pattern: a wall mode belongs to a wall contact, and only to one"
+        )
+    if control is Control.FORCE and clamp_mode is not ClampMode.STICK:
+        raise ValueError(f"state has clamp_mode {clamp_mode.value!r} under force control (B held stuck)")
+
+
+def derived_values(prob, channel: Channel, friction: Friction, reference, x: np.ndarray) -> dict[str, float]:
+    """The ``values`` of a solution ``x`` of ``prob``, computed as the solver computes them for its
+    result (:func:`elastica_nlp.equilibrium.solve_equilibrium`): the NLP's outputs, ``dl = dl_A - dl_B``
+    and, for a point contact, ``mu = T_C / R_C``. nan where a quantity does not apply.
+
+    The outputs depend on ``x``, the channel's parameters and the reference Delta_l_B only (not on the
+    complementarity relaxation or the sign of Q_B the solve used: tests/test_integrity.py checks
+    this on every pattern), so they are recomputed bit for bit from what a state records.
+    """
+    from .equilibrium import _parameters
+
+    v = prob.evaluate(x, _parameters(prob, channel, friction, reference, 1.0))
+    v["dl"] = v["dl_A"] - v["dl_B"]
+    if prob.pattern.contact is Contact.POINT:
+        v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
+    return v
+
+
+def _same(a: float, b: float) -> bool:
+    """Equal bit for bit (nan equal to nan; 0.0 and -0.0 different)."""
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+def _check_values(prob, channel: Channel, friction: Friction, reference, x: np.ndarray, v: dict) -> None:
+    """Every number of ``values`` is the one ``x`` gives (``null`` where it gives nan)."""
+    here = derived_values(prob, channel, friction, reference, x)
+    if set(v) != set(here):
+        raise ValueError(
+            f"state field 'values' must hold the solver's quantities ({key_difference(v, here)})"
+        )
+    for k, want in here.items():
+        if not _same(v[k], want):
+            got = None if math.isnan(v[k]) else v[k]
+            raise ValueError(
+                f"state field 'values.{k}' = {got!r} is not the {None if math.isnan(want) else want!r} its "
+                f"solution vector x gives{' (dl = dl_A - dl_B)' if k == 'dl' else ''}"
+            )
+
+
+def _check_frictionless(friction: Friction, pattern: Pattern, wall_mode, clamp_mode, v: dict) -> None:
+    """Without friction the solver labels a slip by its direction (one problem for both): the label
+    must be that of the solution's own slip."""
+    if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
+        want = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
+        if wall_mode is not want:
+            raise ValueError(
+                f"state wall_mode {wall_mode.value!r} on a frictionless wall: its slip d_p = {v['d_p']!r} "
+                f"makes it {want.value!r}"
+            )
+    if clamp_mode is not ClampMode.STICK and friction.mu_clamp == 0.0:
+        want_c = ClampMode.SLIP_OUT if v["b_p"] - v["b_m"] >= 0 else ClampMode.SLIP_IN
+        if clamp_mode is not want_c:
+            raise ValueError(
+                f"state clamp_mode {clamp_mode.value!r} at a frictionless clamp: its motion b_p - b_m = "
+                f"{v['b_p'] - v['b_m']!r} makes it {want_c.value!r}"
+            )
+
+
+#: the phases of a solve (elastica_nlp.equilibrium.solve_equilibrium)
+_PHASES = ("decide", "newton", "polish")
+
+
+def _solves(data: object, status: str, lam_x: np.ndarray, lam_g: np.ndarray, tangent: object) -> list:
+    """The solver's record of a state: [phase, iterations, status] triples, the last one's status the
+    state's own. A Newton solve of the square system has no multipliers (they vanish: zero objective,
+    nonsingular Jacobian) and is the only one with a branch tangent. The iteration counts themselves
+    cannot be recomputed without solving again."""
+    ok = isinstance(data, list) and len(data) > 0
+    ok = ok and all(
+        isinstance(t, list) and len(t) == 3 and t[0] in _PHASES and type(t[1]) is int and t[1] >= -1
+        and isinstance(t[2], str)
+        for t in data  # type: ignore[union-attr]
+    )  # fmt: skip
+    if not ok:
+        raise ValueError(
+            "state field 'solves' must hold [phase, iterations, status] triples (phase one of "
+            f"{', '.join(_PHASES)}), got {json_text(data)}"
+        )
+    solves = [(a, b, c) for a, b, c in data]  # type: ignore[union-attr]
+    if solves[-1][2] != status:
+        raise ValueError(f"state status {status!r} is not that of its last solve, {solves[-1][2]!r}")
+    newton = status == "Newton_Converged"
+    if newton and (np.any(lam_x != 0.0) or np.any(lam_g != 0.0)):
+        raise ValueError("state of a Newton solve has multipliers lam_x, lam_g: the square system's are zero")
+    if tangent is not None and not newton:
+        raise ValueError(f"state of status {status!r} has a branch tangent: only a Newton solve has one")
+    return solves
+
+
+def json_text(value: object, n: int = 120) -> str:
+    """``value`` as (at most ``n`` characters of) JSON, for messages."""
+    import json
+
+    return json.dumps(value)[:n]
+
+
 def result_from_state(
     d: object,
     channel: Channel,
@@ -233,12 +349,10 @@ def result_from_state(
     key = "F_A" if saved_control is Control.FORCE else "dl_A"
     if v.get(key) != value:
         raise ValueError(f"state input value {value!r} differs from its {key} = {v.get(key)!r}")
-    try:
-        solves = [(str(a), int(b), str(c)) for a, b, c in d["solves"]]
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"state field 'solves' must hold [phase, iterations, status] triples, got {d['solves']!r:.120}"
-        ) from None
+    _check_modes(pattern, saved_control, wall_mode, clamp_mode)
+    _check_values(prob, channel, friction, reference, x, v)
+    _check_frictionless(friction, pattern, wall_mode, clamp_mode, v)
+    solves = _solves(d["solves"], d["status"], lam_x, lam_g, d.get("tangent"))
     r = _assemble(
         prob, channel, friction, saved_control, value, wall_mode, clamp_mode, reference, v, x, lam_x, lam_g,
         d["status"] in CONVERGED, d["status"], solves, options or SolverOptions(),

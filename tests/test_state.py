@@ -8,6 +8,7 @@ import copy
 import json
 import math
 
+import numpy as np
 import pytest
 
 from elastica_nlp import CircularChannel, Discretisation, Friction, Stepper, __version__
@@ -100,7 +101,11 @@ def _edit(saved, path, value):
         (("format",), "elastica_nlp.state/1", r"format 'elastica_nlp.state/1', expected"),
         (("package_version",), "0.0.1", r"written by elastica_nlp '0\.0\.1'"),
         (("pattern",), "dot", r"state pattern must be one of"),
-        (("clamp_mode",), "slip+", r"does not verify as an equilibrium"),
+        (("clamp_mode",), "slip+", r"clamp_mode 'slip\+' under force control"),
+        (("wall_mode",), None, r"wall_mode None with the 'point' pattern"),
+        (("wall_mode",), "slide+", r"does not verify as an equilibrium"),
+        (("values", "dl"), 0.0, r"'values\.dl' = 0\.0 is not the .* its solution vector x gives \(dl = dl_A"),
+        (("values", "extra"), 1.0, r"'values' must hold the solver's quantities \(unexpected extra\)"),
         (("inputs", "channel"), {"kind": "ellipse", "psi": 1.0}, r"another channel: an ellipse channel"),
     ],
 )
@@ -110,9 +115,23 @@ def test_resume_refuses_a_damaged_state(saved, path, value, match):
 
 
 def test_resume_refuses_a_state_that_is_no_equilibrium(saved):
-    """Values changed consistently with the input still fail the independent re-verification."""
+    """A changed value is not the one the solution vector gives; a changed solution vector with its
+    values computed again from it still fails the independent re-verification."""
+    from elastica_nlp.equilibrium import Reference
+    from elastica_nlp.nlp import get_problem
+    from elastica_nlp.patterns import Pattern
+    from elastica_nlp.state import derived_values
+
     d = copy.deepcopy(saved)
     d["values"]["M_A"] += 1e-3
+    with pytest.raises(ValueError, match=r"'values\.M_A' = .* is not the .* its solution vector x gives"):
+        Stepper(CH, FR, control="force").resume(d)
+    d = copy.deepcopy(saved)
+    prob = get_problem(Pattern.point("outer"), Discretisation(), CH)
+    x = np.array(d["x"])
+    x[prob.index("M_A")] += 1e-3
+    v = derived_values(prob, CH, FR, Reference(**d["reference"]), x)
+    d["x"], d["values"] = x.tolist(), {k: None if math.isnan(a) else a for k, a in v.items()}
     with pytest.raises(ValueError, match="does not verify as an equilibrium"):
         Stepper(CH, FR, control="force").resume(d)
 
