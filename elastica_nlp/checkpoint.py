@@ -9,66 +9,92 @@ again from the start, and every operation already in the file is *replayed* from
 being solved: the driver takes the same decisions on the same numbers, so the resumed result is
 the uninterrupted one, bit for bit. Operations past the end of the file are solved and appended.
 
-The file is JSON Lines (one JSON object per line, UTF-8), format ``elastica_nlp.checkpoint/1``::
+The file is JSON Lines (one JSON object per line, UTF-8), format ``elastica_nlp.checkpoint/2``;
+every line carries ``"checksum": "sha256:<hex>"``, the SHA-256 of the line's canonical JSON without
+that field (:func:`elastica_nlp.datafile.with_checksum`)::
 
-    {"record": "header", "format": "elastica_nlp.checkpoint/1", "package_version": "0.1.0",
+    {"record": "header", "format": "elastica_nlp.checkpoint/2", "package_version": "0.1.0",
      "libraries": {"casadi": "3.8.2", "numpy": "2.3.5", "scipy": "1.16.3"},
-     "run": {"driver": "load_unload", "arguments": {"channel": {...}, "direction": "push", ...}}}
+     "run": {"driver": "load_unload", "arguments": {"channel": {...}, "direction": "push", ...}},
+     "checksum": "sha256:..."}
     {"record": "init", "control": "force", "value": 0.0, "grid": {"nodes": 32, "substeps": 4},
-     "result": STATE}
+     "result": STATE, "checksum": ...}
     {"record": "step", "control": "force", "from": 0.0, "target": 0.1, "grid": {...},
      "results": [STATE, ...], "events": [{"kind": "contact_outer", "input": 0.083, "before": "...",
-     "after": "...", "result": 0}, ...], "state": 1, "stopped": false}
+     "after": "...", "result": 0}, ...], "state": 1, "stopped": false, "checksum": ...}
     ...
-    {"record": "done"}        (or {"record": "failed", "error": ..., "message": ...})
+    {"record": "done", "checksum": ...}   (or {"record": "failed", "error": ..., "message": ...})
 
-A run that ends with an error (no verified equilibrium, a bad input found late) records
+A run whose computation fails (no verified equilibrium, a bad input found late) records
 ``failed``: it is finished, and a resume would only replay its steps and meet the same error.
+A run that is refused (a bad argument, or on resume a file that does not belong to it, is damaged
+or inconsistent) writes nothing: the file and its folder are left as they were.
 ``STATE`` is a state of :mod:`elastica_nlp.state` (the primal-dual solution and what it belongs
 to); ``"result"`` in an event and ``"state"`` index the step's ``results`` (``state`` null: the
 step did not move). The path so far is the results of all records in order; the stepper state
 is the last one. A record is written with one ``write`` and flushed to disk (``fsync``) before
 the run goes on, so after a stop the file holds every finished operation; a last line cut off
-by the stop is recognised (no newline) and dropped on resume. The header is written atomically.
+by the stop is recognised (no newline) and cut off before the resumed run appends. The header is
+written atomically, with the first operation. The writer holds the lock of the file's folder
+(:func:`elastica_nlp.folder_lock.folder_lock`) while the file is open: a second run writing into
+that folder is refused.
 
-On resume the header must match the run (format, package and library versions, and every argument that
-determines the numbers: channel, friction, direction, increments, grid, options, input
-history...); otherwise a ``ValueError`` names what differs. Every replayed state is checked and
-verified again on load (:func:`elastica_nlp.state.result_from_state`).
+On resume, before anything is replayed, every line must parse strictly
+(:func:`elastica_nlp.datafile.read_jsonl`), carry its right checksum and have the fields of its
+record with their types, and the header must match the run (format, package and library
+versions, and every argument that determines the numbers: channel, friction, direction,
+increments, grid, options, input history...). As each operation is replayed, the stepper checks
+that it is one it could have made (:mod:`elastica_nlp.replay`): every state is verified again on
+load (:func:`elastica_nlp.state.result_from_state`, which also recomputes its derived values
+from its solution vector), the events agree with the states around them, the grids with the
+stepper's refinement. Anything else is a :class:`CheckpointError` naming the file, the line and
+what is wrong.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
 import json
 import os
+import stat
 from collections.abc import Callable
 from contextvars import ContextVar
 from dataclasses import fields, is_dataclass
 from enum import Enum
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
 from ._validate import check_bool, check_callable, check_file_path, describe
 from ._version import __version__
+from .datafile import DataFileError, check_checksum, key_difference, read_jsonl_lines, with_checksum
+from .folder_lock import folder_lock
 from .io import atomic_write_text
 
-try:  # advisory lock: two runs must not append to one checkpoint
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None  # type: ignore[assignment]
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "CheckpointError",
+    "Journal",
+    "checkpointable",
+    "active_journal",
+    "checkpoint_info",
+]
 
-__all__ = ["CHECKPOINT_FORMAT", "Journal", "checkpointable", "active_journal", "checkpoint_info"]
-
-CHECKPOINT_FORMAT = "elastica_nlp.checkpoint/1"
+CHECKPOINT_FORMAT = "elastica_nlp.checkpoint/2"
 #: arguments of a driver that do not change its numbers (left out of the run's identity)
 _NOT_IDENTITY = ("progress", "on_step")
 
 R = TypeVar("R")
 _ACTIVE: ContextVar[Journal | None] = ContextVar("elastica_nlp_journal", default=None)
+
+
+class CheckpointError(DataFileError):
+    """A checkpoint that cannot be used: the message (one line) names the file, the line where it
+    matters, and what is wrong. Raised before anything is written: a refused resume leaves the
+    file as it was."""
 
 
 def libraries() -> dict[str, str]:
@@ -140,36 +166,161 @@ def _diff(saved: dict, here: dict, prefix: str = "") -> list[str]:
     return out
 
 
-def _read_lines(path: Path) -> tuple[list[dict], int]:
-    """The complete records of a checkpoint and the byte length they take (a torn last line,
-    cut off by a stop in the middle of its write, is not counted)."""
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1  # everything after the last newline is a torn record
+# -- reading ----------------------------------------------------------------------------------
+def _name(path: Path) -> str:
+    return f"checkpoint {str(path)!r}"
+
+
+def _line(rec: dict) -> bytes:
+    return (json.dumps(with_checksum(rec), allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8")
+
+
+def _exists(path: Path) -> bool:
+    """Whether there is something at ``path``: a folder there, or one that cannot be looked into, is
+    a :class:`CheckpointError` (not "no checkpoint")."""
+    try:
+        st = os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return False
+    except OSError as exc:
+        raise CheckpointError(f"{_name(path)} cannot be read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        what = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise CheckpointError(f"{str(path)!r} is {what}, not a checkpoint file")
+    return True
+
+
+_TERMINAL = ("done", "failed")
+#: the fields of each record, and what each must hold
+_FIELDS: dict[str, dict[str, str]] = {
+    "header": {"format": "text", "package_version": "text", "libraries": "object", "run": "object"},
+    "init": {"control": "text", "value": "float", "grid": "grid", "result": "object"},
+    "step": {
+        "control": "text", "from": "float", "target": "float", "grid": "grid", "results": "objects",
+        "events": "events", "state": "index?", "stopped": "bool",
+    },
+    "done": {},
+    "failed": {"error": "text", "message": "text"},
+}  # fmt: skip
+_EVENT_FIELDS = {"kind": "text", "input": "float", "before": "text", "after": "text", "result": "index"}
+
+
+def _kind_problem(value: object, kind: str) -> str | None:
+    """Why ``value`` is not of ``kind`` (see :data:`_FIELDS`), or None."""
+    if kind == "text":
+        ok = isinstance(value, str)
+    elif kind == "float":
+        # the stepper writes its inputs as floats: an integer would print differently
+        ok = type(value) is float
+    elif kind == "bool":
+        ok = isinstance(value, bool)
+    elif kind in ("index", "index?"):
+        ok = (value is None and kind == "index?") or (type(value) is int and value >= 0)
+    elif kind == "object":
+        ok = isinstance(value, dict)
+    elif kind == "objects":
+        ok = isinstance(value, list) and all(isinstance(v, dict) for v in value)
+    elif kind == "grid":
+        ok = isinstance(value, dict) and set(value) == {"nodes", "substeps"}
+        ok = ok and all(type(v) is int for v in value.values())
+    elif kind == "events":
+        ok = isinstance(value, list) and all(isinstance(v, dict) for v in value)
+        if ok:
+            for e in value:
+                if set(e) != set(_EVENT_FIELDS):
+                    return f"holds an event with the wrong fields ({key_difference(e, _EVENT_FIELDS)})"
+                bad = next(((k, p) for k, t in _EVENT_FIELDS.items() if (p := _kind_problem(e[k], t))), None)
+                if bad:
+                    return f"event field {bad[0]!r}: {bad[1]}"
+    else:  # pragma: no cover - a kind of this table
+        raise AssertionError(kind)
+    if ok:
+        return None
+    want = {
+        "text": "a text", "float": "a decimal number (e.g. 1.0)", "bool": "true or false",
+        "index": "an index (integer >= 0)", "index?": "an index or null", "object": "an object",
+        "objects": "a list of objects", "grid": 'an object {"nodes": int, "substeps": int}',
+        "events": "a list of events",
+    }[kind]  # fmt: skip
+    return f"must be {want}, got {json.dumps(value)[:60]}"
+
+
+def _check_record(rec: dict, where: str, first: bool, last: bool) -> None:
+    """The record's fields and their types, and what a step's fields say of each other."""
+    kind = rec.get("record")
+    if kind not in _FIELDS:
+        raise CheckpointError(f"{where}: not a checkpoint record (record = {json.dumps(kind)[:40]})")
+    if (kind == "header") != first:
+        raise CheckpointError(
+            f"{where}: " + ("the first line must be the header" if first else "a second header")
+        )
+    if kind in _TERMINAL and not last:
+        raise CheckpointError(f"{where}: a {kind!r} record before the last line")
+    want = _FIELDS[kind]
+    if set(rec) != {"record", *want}:
+        what = key_difference(rec, {"record", *want})
+        raise CheckpointError(f"{where}: a {kind} record with the wrong fields ({what})")
+    for key, t in want.items():
+        problem = _kind_problem(rec[key], t)
+        if problem:
+            raise CheckpointError(f"{where}: {kind} field {key!r} {problem}")
+    if kind != "step":
+        return
+    n = len(rec["results"])
+    # a step that moved ends at its last equilibrium; one that did not (from = target) has none
+    if (rec["state"] is None) != (n == 0) or (n and rec["state"] != n - 1):
+        raise CheckpointError(
+            f"{where}: the step's state must be its last result (index {n - 1 if n else None}), "
+            f"got {rec['state']}"
+        )
+    idx = [e["result"] for e in rec["events"]]
+    if any(i >= n for i in idx) or idx != sorted(set(idx)):
+        raise CheckpointError(
+            f"{where}: the events must point at {n} result(s) of the step, each at its own, in order; "
+            f"they point at {idx}"
+        )
+    stops = [k for k, e in enumerate(rec["events"]) if e["kind"] == "max_force"]
+    # the path stops at the located slip of B in force control: its last event and equilibrium
+    stop_ok = stops == ([len(idx) - 1] if rec["stopped"] else []) and (not stops or idx[-1] == n - 1)
+    if not stop_ok:
+        raise CheckpointError(
+            f"{where}: a step stopped (stopped = {json.dumps(rec['stopped'])}) must end with its one "
+            f"'max_force' event at its last result, and only then; its events are "
+            f"{[e['kind'] for e in rec['events']]}"
+        )
+
+
+def _read(path: Path) -> tuple[list[dict], list[int], list[int], int]:
+    """The complete records of a checkpoint (checksums checked and removed), their line numbers,
+    the byte offset of each line, and the bytes the complete lines take (a torn last line, cut off
+    by a stop in the middle of its write, is not counted)."""
+    where = _name(path)
+    values, offsets, end, _torn = read_jsonl_lines(path, "checkpoint")
+    head = values[0] if values else None
+    if not isinstance(head, dict) or head.get("record") != "header":
+        raise CheckpointError(f"{str(path)!r} is not an elastica_nlp checkpoint (no header line)")
+    if head.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(
+            f"{where} has format {head.get('format')!r}, expected {CHECKPOINT_FORMAT!r}: it cannot be "
+            "resumed; start the run afresh"
+        )
     records = []
-    for i, line in enumerate(data[:end].split(b"\n")[:-1], start=1):
-        try:
-            rec = json.loads(line)
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            rec, why = None, str(exc)
-        else:
-            why = "not a checkpoint record"
-        if not isinstance(rec, dict) or "record" not in rec or (i == 1) != (rec["record"] == "header"):
-            if i == 1:
-                raise ValueError(f"{str(path)!r} is not an elastica_nlp checkpoint (no header line)")
-            raise ValueError(f"checkpoint {str(path)!r} is damaged at line {i}: {why}")
+    for i, value in enumerate(values, start=1):
+        line = f"{where}, line {i}"
+        rec = check_checksum(value, line)
+        _check_record(rec, line, i == 1, i == len(values))
         records.append(rec)
-    if not records:
-        raise ValueError(f"{str(path)!r} is not an elastica_nlp checkpoint (no header line)")
-    return records, end
+    return records, list(range(1, len(records) + 1)), offsets, end
 
 
 def checkpoint_info(path: str | os.PathLike) -> dict | None:
-    """What a checkpoint file holds: ``{"operations": n, "complete": bool, "run": {...}}``, or
-    None if there is no such file. Raises ``ValueError`` for a file that is no checkpoint."""
+    """What a checkpoint file holds: ``{"operations": n, "complete": bool, "failed": bool, "run":
+    {...}, "format": ...}``, or None if there is no such file. Raises :class:`CheckpointError` for
+    a file that is no readable, undamaged checkpoint (or a folder where the file should be)."""
     path = Path(path)
-    if not path.exists():
+    if not _exists(path):
         return None
-    records, _ = _read_lines(path)
+    records, _, _, _ = _read(path)
     return {
         "operations": sum(r["record"] in ("init", "step") for r in records),
         "complete": records[-1]["record"] == "done",
@@ -191,51 +342,59 @@ class Journal:
         resume, compared with the header found.
     resume : bool
         Continue the file at ``path`` if it exists (replaying its operations); else start afresh,
-        replacing any file there.
+        replacing any file there when the first operation is recorded.
+
+    Notes
+    -----
+    The journal holds the lock of the file's folder from its creation to :meth:`close`
+    (:class:`~elastica_nlp.folder_lock.FolderInUseError` if another run holds it). It writes
+    nothing before the first new record: a run refused on its arguments or on the file changes
+    nothing on disk.
     """
 
     def __init__(self, path: str | os.PathLike, run: dict, *, resume: bool) -> None:
         self.path = Path(check_file_path("checkpoint", path))
         self.run = _normalised(run)
         self._ops: list[dict] = []
+        self._lines: list[int] = []
         self._pos = 0
         self._done = False
+        self._failed = False
         self._fd: int | None = None
-        if resume and self.path.exists():
-            records, end = _read_lines(self.path)
-            self._check_header(records[0])
-            self._done = records[-1]["record"] == "done"
-            self._ops = [r for r in records[1:] if r["record"] in ("init", "step")]
-            self._open()
-            os.ftruncate(self._fd, end)  # type: ignore[arg-type]
-        else:
-            header = {
-                "record": "header",
-                "format": CHECKPOINT_FORMAT,
-                "package_version": __version__,
-                "libraries": libraries(),
-                "run": self.run,
-            }
-            atomic_write_text(self.path, json.dumps(header, allow_nan=False) + "\n")
-            self._open()
+        #: None: the header is still to be written (a fresh run); else where new records go
+        self._append_at: int | None = None
+        self._appended = False
+        self._stack = contextlib.ExitStack()
+        try:
+            self._stack.enter_context(folder_lock(self.path.parent, "checkpoint folder"))
+            there = _exists(self.path)
+            if resume and there:
+                records, lines, offsets, end = _read(self.path)
+                self._check_header(records[0])
+                last = records[-1]["record"]
+                self._done, self._failed = last == "done", last == "failed"
+                for rec, line in zip(records, lines, strict=True):
+                    if rec["record"] in ("init", "step"):
+                        self._ops.append(rec)
+                        self._lines.append(line)
+                # new records follow the last operation: a final done/failed record (or a torn line)
+                # is cut off when the first one is written, never before
+                self._append_at = offsets[-1] if last in _TERMINAL else end
+        except BaseException:
+            self._stack.close()
+            raise
+
+    @property
+    def where(self) -> str:
+        """The file, as messages name it."""
+        return _name(self.path)
 
     # -- file ---------------------------------------------------------------------------
-    def _open(self) -> None:
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
-        if fcntl is not None:
-            try:
-                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                os.close(self._fd)
-                self._fd = None
-                raise ValueError(
-                    f"checkpoint {str(self.path)!r} is in use by another run (it holds the lock)"
-                ) from None
-
     def close(self) -> None:
         if self._fd is not None:
-            os.close(self._fd)  # also releases the lock
+            os.close(self._fd)
             self._fd = None
+        self._stack.close()  # releases the folder's lock
 
     def __enter__(self) -> Journal:
         return self
@@ -244,30 +403,45 @@ class Journal:
         self.close()
 
     def _check_header(self, header: dict) -> None:
-        where = f"checkpoint {str(self.path)!r}"
-        if header.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{where} has format {header.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
+        where = f"{self.where}, line 1"
         if header.get("package_version") != __version__:
-            raise ValueError(
-                f"{where} was written by elastica_nlp {header.get('package_version')!r}, this is "
+            raise CheckpointError(
+                f"{where}: written by elastica_nlp {header.get('package_version')!r}, this is "
                 f"{__version__!r}: a run resumed with another version could differ from an uninterrupted "
                 "one; start it afresh"
             )
-        check_libraries(where, header.get("libraries"))
+        try:
+            check_libraries(self.where, header.get("libraries"))
+        except ValueError as exc:
+            raise CheckpointError(str(exc)) from None
         saved = header.get("run")
         if saved != self.run:
             diff = _diff(saved if isinstance(saved, dict) else {}, self.run)  # type: ignore[arg-type]
-            raise ValueError(f"{where} belongs to another run: {'; '.join(diff[:4]) or 'header differs'}")
+            raise CheckpointError(
+                f"{self.where} belongs to another run: {'; '.join(diff[:4]) or 'header differs'}"
+            )
 
     def _append(self, rec: dict) -> None:
         if self._fd is None:
-            raise ValueError(f"checkpoint {str(self.path)!r} is closed")
-        data = (json.dumps(rec, allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8")
-        view = memoryview(data)
+            if self._append_at is None:  # a fresh run: the header first, atomically
+                header = {
+                    "record": "header",
+                    "format": CHECKPOINT_FORMAT,
+                    "package_version": __version__,
+                    "libraries": libraries(),
+                    "run": self.run,
+                }
+                atomic_write_text(self.path, _line(header).decode("utf-8"))
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+            else:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+                os.ftruncate(self._fd, self._append_at)
+        view = memoryview(_line(rec))
         while view:
             n = os.write(self._fd, view)
             view = view[n:]
         os.fsync(self._fd)
+        self._appended = True
 
     # -- operations ---------------------------------------------------------------------
     @property
@@ -275,18 +449,23 @@ class Journal:
         """True while recorded operations remain to be replayed."""
         return self._pos < len(self._ops)
 
+    def refuse(self, message: str) -> NoReturn:
+        """Raise :class:`CheckpointError` for the operation last replayed (its file and line)."""
+        line = self._lines[self._pos - 1] if self._pos else 1
+        raise CheckpointError(f"{self.where}, line {line}: {' '.join(message.split())}")
+
     def replay(self, record: str, **expect: object) -> dict | None:
         """The next recorded operation if one remains (checked against ``expect``), else None."""
         if not self.replaying:
             return None
         rec = self._ops[self._pos]
         got = {k: rec.get(k) for k in expect}
-        if rec["record"] != record or got != _normalised(expect):
-            raise ValueError(
-                f"checkpoint {str(self.path)!r} does not match this run at operation {self._pos + 1}: "
-                f"recorded {rec['record']} {got}, this run asks for {record} {expect}"
-            )
         self._pos += 1
+        if rec["record"] != record or got != _normalised(expect):
+            self.refuse(
+                f"does not match this run at operation {self._pos}: recorded {rec['record']} {got}, "
+                f"this run asks for {record} {expect}"
+            )
         return rec
 
     def record(self, rec: dict) -> None:
@@ -296,16 +475,33 @@ class Journal:
         self._append(rec)
 
     def fail(self, exc: BaseException) -> None:
-        """Note that the run ended with an error (a resume would replay up to it and meet it again)."""
-        if not self.replaying:
-            self._append({"record": "failed", "error": type(exc).__name__, "message": str(exc)[:2000]})
+        """Note that the computation ended with an error (a resume would replay up to it and meet it
+        again); nothing is written for a refusal.
+
+        Nothing is written while operations remain to be replayed (the error is a refusal of the
+        file, or the recorded failure met again), for a ``ValueError`` before this run wrote
+        anything (a bad argument), or when the file already ends with the failure and this run added
+        nothing to it.
+        """
+        if self.replaying:
+            return
+        if not self._appended and (isinstance(exc, ValueError) or self._failed):
+            return
+        self._append({"record": "failed", "error": type(exc).__name__, "message": str(exc)[:2000]})
+        self._failed = True
 
     def finish(self) -> None:
         """Mark the run complete (after its driver returned)."""
         if self.replaying:
-            raise ValueError(
-                f"checkpoint {str(self.path)!r} holds {len(self._ops) - self._pos} operation(s) more than "
-                "this run made: it belongs to another run"
+            raise CheckpointError(
+                f"{self.where} holds {len(self._ops) - self._pos} operation(s) more than this run made: "
+                "it belongs to another run"
+            )
+        if self._failed and not self._appended:
+            # a failed computation fails again when replayed (it is deterministic)
+            raise CheckpointError(
+                f"{self.where}, line {len(self._ops) + 2}: the file says the run failed, but its "
+                "operations replay to the end of the run: the file was changed"
             )
         if not self._done:
             self._append({"record": "done"})
@@ -348,7 +544,8 @@ def checkpointable(func: Callable[..., R]) -> Callable[..., R]:
                 out = func(*args, **kwargs)
             except Exception as exc:
                 # A computation that failed fails again on resume (it is deterministic): say so in
-                # the file. A stop (KeyboardInterrupt, kill) leaves the run open to resume.
+                # the file; a refusal (a bad argument, a file that does not fit) writes nothing.
+                # A stop (KeyboardInterrupt, kill) leaves the run open to resume.
                 journal.fail(exc)
                 raise
             finally:
@@ -376,5 +573,8 @@ _CHECKPOINT_DOC = """
     resume : bool
         Continue the run recorded in ``checkpoint`` (if the file exists): the recorded steps are
         replayed from the file, the rest are computed; the result is that of an uninterrupted
-        run, bit for bit. The file must belong to the same arguments (``ValueError`` otherwise).
+        run, bit for bit. The file must belong to the same arguments, be undamaged and consistent
+        (:class:`~elastica_nlp.checkpoint.CheckpointError`, a ``ValueError``, otherwise; the file is
+        then left as it was). While the run goes, it holds the lock of the file's folder: another
+        run writing there is refused (:class:`~elastica_nlp.folder_lock.FolderInUseError`).
 """

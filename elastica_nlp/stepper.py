@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from . import replay
 from ._validate import check_count, check_enum, check_instance, check_optional, check_positive
 from .channels import Channel
 from .checkpoint import Journal
@@ -212,9 +213,11 @@ class Stepper:
         if self.journal is not None:
             rec = self.journal.replay("init", control=self.control.value, value=value)
             if rec is not None:
-                st = self.resume(rec["result"])
-                self.disc = Discretisation(**rec["grid"])
-                return st
+                r = self._load(rec["result"], "the start")
+                grid = self._recorded_grid(rec["grid"])
+                replay.check_init(self, r, value, grid, self.journal.refuse)
+                self.disc = grid
+                return StepperState(r)
         r = self._solve(Pattern.free(), None, ClampMode.STICK, value, Reference(), None)
         if not r.success:
             raise StepperError(
@@ -365,12 +368,16 @@ class Stepper:
         """The next finer grid: twice the intervals up to ``max_nodes``, then twice the RK4
         substeps up to ``max_substeps`` (the boundary layers of width |F_A|^(-1/2) under large
         tension need a finer integrator, not more unknowns), or None."""
-        if self.disc.nodes < self.nodes_before_substeps:
-            return Discretisation(nodes=2 * self.disc.nodes, substeps=self.disc.substeps)
-        if self.disc.substeps < self.max_substeps:
-            return Discretisation(nodes=self.disc.nodes, substeps=2 * self.disc.substeps)
-        if self.disc.nodes < self.max_nodes:
-            return Discretisation(nodes=min(2 * self.disc.nodes, self.max_nodes), substeps=self.disc.substeps)
+        return self._finer_than(self.disc)
+
+    def _finer_than(self, disc: Discretisation) -> Discretisation | None:
+        """The grid :meth:`_finer` refines ``disc`` to, or None."""
+        if disc.nodes < self.nodes_before_substeps:
+            return Discretisation(nodes=2 * disc.nodes, substeps=disc.substeps)
+        if disc.substeps < self.max_substeps:
+            return Discretisation(nodes=disc.nodes, substeps=2 * disc.substeps)
+        if disc.nodes < self.max_nodes:
+            return Discretisation(nodes=min(2 * disc.nodes, self.max_nodes), substeps=disc.substeps)
         return None
 
     def _branch(self, cur: StepperState, u: float, guess: StepResult | None = None) -> StepResult:
@@ -493,23 +500,34 @@ class Stepper:
             }
         )
 
-    def _replayed(self, rec: dict, state: StepperState) -> StepOutcome:
-        """The outcome of a recorded step, every equilibrium checked and verified on load."""
+    def _load(self, data: dict, what: str) -> StepResult:
+        """A recorded equilibrium, rebuilt, checked and verified again (:mod:`elastica_nlp.state`);
+        the checkpoint's error naming its line otherwise."""
         try:
-            results = [self.resume(d).result for d in rec["results"]]
-            events = [
-                Event(e["kind"], float(e["input"]), e["before"], e["after"], results[e["result"]])
-                for e in rec["events"]
-            ]
-            new = state if rec["state"] is None else StepperState(results[rec["state"]])
-            stopped = bool(rec["stopped"])
-            self.disc = Discretisation(**rec["grid"])
-        except (KeyError, TypeError, IndexError) as exc:
-            raise ValueError(
-                f"checkpoint {str(self.journal.path)!r} holds a malformed step record: "  # type: ignore[union-attr]
-                f"{type(exc).__name__} {exc}"
-            ) from None
-        return StepOutcome(new, events, results, stopped)
+            r = StepResult.from_state_dict(data, self.channel, self.friction, self.opts, control=self.control)
+        except (ValueError, TypeError) as exc:
+            self.journal.refuse(f"{what}: {exc}")  # type: ignore[union-attr]
+        return r
+
+    def _recorded_grid(self, data: dict) -> Discretisation:
+        try:
+            return Discretisation(**data)
+        except (ValueError, TypeError) as exc:
+            self.journal.refuse(f"grid: {exc}")  # type: ignore[union-attr]
+
+    def _replayed(self, rec: dict, state: StepperState) -> StepOutcome:
+        """The outcome of a recorded step, after checking that this stepper could have made it from
+        ``state`` (:mod:`elastica_nlp.replay`); every equilibrium is verified again on load."""
+        # the record's fields and their types were checked when the file was read (checkpoint.py)
+        results = [self._load(d, f"result {k}") for k, d in enumerate(rec["results"])]
+        grid = self._recorded_grid(rec["grid"])
+        replay.check_step(self, rec, state, results, grid, self.journal.refuse)  # type: ignore[union-attr]
+        events = [
+            Event(e["kind"], e["input"], e["before"], e["after"], results[e["result"]]) for e in rec["events"]
+        ]
+        new = state if rec["state"] is None else StepperState(results[rec["state"]])
+        self.disc = grid
+        return StepOutcome(new, events, results, rec["stopped"])
 
     def _step(self, state: StepperState, target: float) -> StepOutcome:
         cur = state

@@ -5,6 +5,7 @@ a few steps, resume it, and compare the files byte for byte."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import signal
@@ -16,6 +17,7 @@ from processes import cli, lines_in, run_and_stop
 
 from elastica_nlp import CircularChannel, Friction, Stepper, load_unload, max_insertion, sinusoid
 from elastica_nlp.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
+from elastica_nlp.datafile import with_checksum
 from elastica_nlp.sweep import grid_cases, sweep_max_insertion
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
@@ -42,6 +44,11 @@ def fingerprint(path) -> str:
     return json.dumps(
         {"rows": path.rows(), "events": [e.to_dict() for e in path.events], "meta": path.meta}, default=str
     )
+
+
+def sealed(rec: dict) -> str:
+    """A record's line with its checksum computed again (as a careful hand edit would)."""
+    return json.dumps(with_checksum(rec)) + "\n"
 
 
 # -- in process ---------------------------------------------------------------------------------
@@ -88,17 +95,26 @@ def test_torn_last_record_is_dropped_on_resume(tmp_path):
     with pytest.raises(Stop):
         load_unload(CH, FR, dF=1.0, checkpoint=ck, progress=stop_after(3))
     whole = ck.read_bytes()
+    # the exception that stands for the stop was recorded as a failure, on the last line: the
+    # resumed run continues after the last operation
+    assert b'"record":"failed","error":"Stop"' in whole.splitlines()[-1]
+    operations = whole[: whole.rstrip(b"\n").rfind(b"\n") + 1]
     with open(ck, "ab") as fh:
         fh.write(b'{"record": "step", "control": "force", "fr')
     resumed = load_unload(CH, FR, dF=1.0, checkpoint=ck, resume=True)
     assert fingerprint(resumed) == fingerprint(load_unload(CH, FR, dF=1.0))
-    assert ck.read_bytes().startswith(whole) and checkpoint_info(ck)["complete"]
+    assert ck.read_bytes().startswith(operations) and checkpoint_info(ck)["complete"]
 
 
 def test_checkpoint_records_are_json_lines(tmp_path):
     ck = tmp_path / "c.jsonl"
     load_unload(CH, FR, dF=2.0, checkpoint=ck)
     records = [json.loads(line) for line in ck.read_text().splitlines()]
+    # every line is sealed with the SHA-256 of its canonical JSON without the checksum
+    for rec in records:
+        body = {k: v for k, v in rec.items() if k != "checksum"}
+        text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+        assert rec.pop("checksum") == "sha256:" + hashlib.sha256(text.encode()).hexdigest()
     assert records[0]["record"] == "header" and records[0]["format"] == CHECKPOINT_FORMAT
     assert records[0]["run"]["driver"] == "load_unload"
     assert records[0]["run"]["arguments"]["channel"] == {"kind": "circular", "psi": CH.psi, "eta": 0.8}
@@ -132,24 +148,24 @@ def test_resume_refuses_damaged_or_foreign_files(tmp_path):
     lines = ck.read_text().splitlines(keepends=True)
     bad = tmp_path / "bad.jsonl"
     bad.write_text(lines[0] + "{not json\n" + "".join(lines[1:]))
-    with pytest.raises(ValueError, match="damaged at line 2"):
+    with pytest.raises(ValueError, match=r"bad\.jsonl', line 2: not valid JSON"):
         load_unload(CH, FR, dF=1.0, checkpoint=bad, resume=True)
-    # a recorded step that is not the one this run asks for
+    # a recorded step that is not the one this run asks for (its checksum computed again)
     rec = json.loads(lines[2])
     rec["target"] = 0.123
-    (tmp_path / "other.jsonl").write_text(lines[0] + lines[1] + json.dumps(rec) + "\n")
-    with pytest.raises(ValueError, match="does not match this run at operation 2"):
+    (tmp_path / "other.jsonl").write_text(lines[0] + lines[1] + sealed(rec))
+    with pytest.raises(ValueError, match="line 3: does not match this run at operation 2"):
         load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "other.jsonl", resume=True)
-    # a recorded state that does not verify
+    # a recorded state changed by hand: its checksum no longer matches
     rec = json.loads(lines[2])
     rec["results"][-1]["values"]["M_A"] += 1e-3
     (tmp_path / "forged.jsonl").write_text(lines[0] + lines[1] + json.dumps(rec) + "\n")
-    with pytest.raises(ValueError, match="does not verify"):
+    with pytest.raises(ValueError, match="line 3: the checksum does not match"):
         load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "forged.jsonl", resume=True)
     # written under other library versions: a resumed run need not match an uninterrupted one
     head = json.loads(lines[0])
     head["libraries"]["numpy"] = "1.0.0"
-    (tmp_path / "libs.jsonl").write_text(json.dumps(head) + "\n" + "".join(lines[1:]))
+    (tmp_path / "libs.jsonl").write_text(sealed(head) + "".join(lines[1:]))
     with pytest.raises(ValueError, match=r"other library versions \(numpy '1\.0\.0' there"):
         load_unload(CH, FR, dF=1.0, checkpoint=tmp_path / "libs.jsonl", resume=True)
     (tmp_path / "plain.json").write_text('{"a": 1}\n')
@@ -179,7 +195,7 @@ def test_sweep_resume_skips_the_points_on_disk(tmp_path):
     with pytest.raises(ValueError, match="resume=True needs out"):
         sweep_max_insertion(cases, resume=True)
     lines[0]["libraries"]["scipy"] = "0.1"
-    out.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    out.write_text("".join(sealed(x) for x in lines))
     with pytest.raises(ValueError, match=r"other library versions \(scipy '0\.1' there"):
         sweep_max_insertion(cases, out=out, resume=True)
 
@@ -250,13 +266,13 @@ def test_a_failed_run_is_marked_and_does_not_block_the_next(tmp_path, capsys):
     assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "-q"]) == 1  # not refused
     assert main(["max-insertion", "--F-limit", "0.25", "--out", str(out), "--resume", "-q"]) == 1
     assert "force cap" in capsys.readouterr().err.strip().splitlines()[-1]
-    # a degenerate input found when the stepper is made: nothing computed, nothing to protect
+    # a degenerate input found when the stepper is made: a refusal, nothing computed, nothing written
     out2 = tmp_path / "out2"
     assert (
         main(["sinusoid", "--psi-deg", "90", "--mu-clamp", "1", "--cycles", "0.1", "--out", str(out2), "-q"])
         == 2
     )
-    assert checkpoint_info(out2 / "sinusoid.checkpoint.jsonl")["failed"]
+    assert not (out2 / "sinusoid.checkpoint.jsonl").exists()
     assert (
         main(
             ["sinusoid", "--psi-deg", "90", "--mu-clamp", "1.2", "--cycles", "0.05", "--out", str(out2), "-q"]
