@@ -28,6 +28,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import inspect
 import itertools
+import json
 import os
 import threading
 import time
@@ -38,6 +39,7 @@ from typing import Any
 from ._validate import check_bool, check_count, check_file_path, check_instance, check_optional, describe
 from .channels import Channel, CircularChannel, EllipticChannel, channel_from_dict, load_channel
 from .checkpoint import identity
+from .datafile import key_difference
 from .equilibrium import EquilibriumError
 from .inputs import Discretisation, Friction, SolverOptions
 from .io import clean
@@ -65,6 +67,7 @@ __all__ = [
     "columns",
     "grid_cases",
     "normalise_cases",
+    "row_problem",
     "run_case",
     "sweep",
     "sweep_info",
@@ -411,21 +414,7 @@ def run_case(task: dict) -> dict:
     case = task["case"]
     channel = channel_from_dict(dict(case["channel"]))
     friction = Friction(case["mu_wall"], case["mu_clamp"])
-    rec = case["channel"]
-    row: dict = {
-        "index": task["index"],
-        "channel": channel.kind,
-        "channel_file": case["channel_file"],
-        "psi_deg": rec.get("psi_deg"),
-        "eta": rec.get("eta"),
-        "aspect": rec.get("aspect"),
-        "mu_wall": case["mu_wall"],
-        "mu_clamp": case["mu_clamp"],
-    }
-    row.update(
-        {"direction": case["direction"]} if run.kind != "sinusoid" else {"amplitude": case["amplitude"]}
-    )
-    row["threshold_mu_clamp"] = channel.clamp_threshold
+    row: dict = {"index": task["index"], **_case_fields(case, run.kind, channel)}
     row.update(dict.fromkeys(_RESULT_COLUMNS[run.kind]))
     row.update(dict.fromkeys(_derivative_columns(run.kind, run.sensitivities)))
     row.update(error_kind=None, message=None)
@@ -435,6 +424,110 @@ def run_case(task: dict) -> dict:
         except (StepperError, EquilibriumError) as exc:
             row.update(status="error", error_kind=getattr(exc, "kind", type(exc).__name__), message=str(exc))
     return clean(row)
+
+
+def _case_fields(case: dict, kind: str, channel: Channel) -> dict:
+    """The columns of a row that come from its canonical case (``channel`` built from it), in order."""
+    rec = case["channel"]
+    own = {"direction": case["direction"]} if kind != "sinusoid" else {"amplitude": case["amplitude"]}
+    return {
+        "channel": channel.kind,
+        "channel_file": case["channel_file"],
+        "psi_deg": rec.get("psi_deg"),
+        "eta": rec.get("eta"),
+        "aspect": rec.get("aspect"),
+        "mu_wall": case["mu_wall"],
+        "mu_clamp": case["mu_clamp"],
+        **own,
+        "threshold_mu_clamp": channel.clamp_threshold,
+    }
+
+
+def _is_float(v: object, lo: float | None = None) -> bool:
+    """A float (the rows hold floats: an integer would print differently), at least ``lo``."""
+    return type(v) is float and (lo is None or v >= lo)
+
+
+#: what each result column of an "ok" row holds (JSON null where it does not apply is checked apart)
+_OUTCOMES = ("slips", "slips_at_once", "holds")
+_CONTACTS = ("none", "point", "line")
+
+
+def row_problem(row: dict, case: dict, run: SweepRun) -> str | None:
+    """Why ``row`` (read from a sweep file) cannot be the row :func:`run_case` gives for the canonical
+    ``case`` under ``run``, or None.
+
+    A row must have the columns of its kind in their order (:func:`columns`), the case's own
+    fields as :func:`run_case` writes them (the channel, friction, direction or amplitude, and the
+    clamp threshold recomputed from the channel), status ``"ok"`` or ``"error"``, and every result
+    of the right type and range: an error row has no results and says why (``error_kind``,
+    ``message``); an ok row has an outcome and a contact of the known ones, Delta_l_max >= 0 exactly
+    when B slips, finite forces and energies, output amplitudes and lost motion >= 0, F_A_min <= F_A_max,
+    derivatives (numbers) only where there is something to differentiate and no
+    ``sensitivity_error``. The results' numbers themselves cannot be recomputed without computing
+    the case again.
+    """
+    kind = run.kind
+    want = columns(kind, run.sensitivities)
+    if list(row) != want:
+        return f"not the columns of a {kind} row ({key_difference(row, want) or 'in another order'})"
+    expect = clean(_case_fields(case, kind, channel_from_dict(dict(case["channel"]))))
+    for k, v in expect.items():
+        if json.dumps(row[k]) != json.dumps(v):
+            return f"{k} = {json.dumps(row[k])[:60]}, but its case has {json.dumps(v)[:60]}"
+    results = _RESULT_COLUMNS[kind][1:]
+    derived = _derivative_columns(kind, run.sensitivities)
+    if row["status"] == "error":
+        filled = [c for c in (*results, *derived) if row[c] is not None]
+        if filled:
+            return f"a row with status 'error' holds results ({', '.join(filled)})"
+        if not (isinstance(row["error_kind"], str) and isinstance(row["message"], str)):
+            return "a row with status 'error' must say why (error_kind and message, texts)"
+        return None
+    if row["status"] != "ok":
+        return f"status {json.dumps(row['status'])[:40]}, expected 'ok' or 'error'"
+    if row["error_kind"] is not None or row["message"] is not None:
+        return "a row with status 'ok' has an error_kind or message"
+    bad = _bad_results(row, kind)
+    if bad:
+        return f"{bad} = {json.dumps(row[bad])[:60]} is not a {kind} result"
+    applies = kind == "sinusoid" or row["outcome"] == "slips"
+    derivatives = [row[c] for c in derived if c != "sensitivity_error"]
+    error = row.get("sensitivity_error")
+    ok = all(v is None or _is_float(v) for v in derivatives) and (error is None or isinstance(error, str))
+    if derived and (
+        not ok or ((not applies or error is not None) and any(v is not None for v in derivatives))
+    ):
+        return (
+            "derivatives must be numbers, and only where there is a result to differentiate and no "
+            "sensitivity_error"
+        )
+    return None
+
+
+def _bad_results(row: dict, kind: str) -> str | None:
+    """The first result column of an ok row of ``kind`` that does not hold what it must, or None."""
+    if kind == "sinusoid":
+        checks = {
+            "output_top": _is_float(row["output_top"], 0.0),
+            "output_valley": _is_float(row["output_valley"], 0.0),
+            "lost_motion": row["lost_motion"] is None or _is_float(row["lost_motion"], 0.0),
+            "F_A_max": _is_float(row["F_A_max"]),
+            "F_A_min": _is_float(row["F_A_min"])
+            and _is_float(row["F_A_max"])
+            and row["F_A_min"] <= row["F_A_max"],
+        }
+    else:
+        slips = row["outcome"] == "slips"
+        checks = {
+            "outcome": row["outcome"] in _OUTCOMES,
+            "dl_max": _is_float(row["dl_max"], 0.0) if slips else row["dl_max"] is None,
+            "F_max": _is_float(row["F_max"]),
+            "contact": row["contact"] in _CONTACTS and (slips or row["contact"] == "none"),
+        }
+        if kind == "cycle":
+            checks["energy_dissipated"] = _is_float(row["energy_dissipated"])
+    return next((k for k, ok in checks.items() if not ok), None)
 
 
 def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) -> dict:
@@ -633,8 +726,14 @@ def sweep(
     if out is None and resume:
         raise ValueError("resume=True needs out=FILE, the sweep file of the run to continue")
     rows: list[dict | None] = [None] * len(canon)
+
+    def check_row(row: dict, i: int) -> str | None:
+        return row_problem(row, canon[i], run)
+
     file = (
-        None if out is None else SweepFile(check_file_path("out", out), _settings(run), canon, resume=resume)
+        None
+        if out is None
+        else SweepFile(check_file_path("out", out), _settings(run), canon, resume=resume, check_row=check_row)
     )
     try:
         if file is not None:

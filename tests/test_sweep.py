@@ -14,6 +14,7 @@ import json
 import math
 import signal
 import subprocess
+import sys
 
 import pytest
 from processes import cli, lines_in, run_and_stop
@@ -252,7 +253,7 @@ def test_resume_refuses_another_run_and_a_damaged_file(tmp_path):
         sweep(FIG9[:1], run=SweepRun(dF=0.2), workers=1, out=out, resume=True)
     lines = out.read_text().splitlines(keepends=True)
     out.write_text(lines[0] + "{not json}\n" + lines[1])
-    with pytest.raises(ValueError, match="damaged at line 2"):
+    with pytest.raises(ValueError, match=r"s\.jsonl', line 2: not valid JSON"):
         sweep(FIG9[:1], workers=1, out=out, resume=True)
     out.write_text('{"a": 1}\n')
     with pytest.raises(ValueError, match="not an elastica_nlp sweep file"):
@@ -262,12 +263,29 @@ def test_resume_refuses_another_run_and_a_damaged_file(tmp_path):
         sweep(FIG9[:1], resume=True)
 
 
-def test_two_sweeps_cannot_write_one_file(tmp_path):
+def test_two_sweeps_cannot_write_one_folder(tmp_path):
+    """The sweep file's writer holds its folder (tests/test_integrity.py races two real processes)."""
     out = tmp_path / "s.jsonl"
     with SweepFile(out, {}, [{"a": 1}], resume=False):
-        with pytest.raises(ValueError, match="in use by another sweep"):
-            SweepFile(out, {}, [{"a": 1}], resume=True)
+        other = subprocess.run(
+            [sys.executable, "-c", SECOND_SWEEP_FILE, str(out)], capture_output=True, text=True, timeout=120
+        )
+        assert other.returncode == 3, other.stderr
+        assert "sweep folder" in other.stdout and "in use by another run" in other.stdout
     SweepFile(out, {}, [{"a": 1}], resume=True).close()  # free again once closed
+
+
+#: a second process opening the sweep file above (exit status 3: refused)
+SECOND_SWEEP_FILE = """
+import sys
+from elastica_nlp.folder_lock import FolderInUseError
+from elastica_nlp.sweep_file import SweepFile
+try:
+    SweepFile(sys.argv[1], {}, [{"a": 1}], resume=True)
+except FolderInUseError as exc:
+    print(exc)
+    sys.exit(3)
+"""
 
 
 # -- the command -----------------------------------------------------------------------------------------
