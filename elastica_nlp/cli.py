@@ -38,13 +38,14 @@ Errors print one line ``elastica-nlp: error: ...`` on stderr, without a tracebac
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path as FsPath
 
 from . import cli_sweep
@@ -65,6 +66,7 @@ from .cli_units import (
 from .commands import CommandResult, run_cycle, run_max_insertion, run_sinusoid
 from .config import load_config
 from .equilibrium import EquilibriumError
+from .folder_lock import folder_lock
 from .inputs import MAX_NODES, MAX_SUBSTEPS, Discretisation, Friction
 from .interrupt import deferred_interrupts
 from .io import clean
@@ -348,19 +350,44 @@ def _with_source(msg: str, args: argparse.Namespace | None) -> str:
     return f"{msg} (option {flag})" if flag else msg
 
 
-def _prepare_out(out: FsPath | None) -> None:
-    """Check before any computation that results can be written to ``out`` (create it)."""
-    if out is None:
-        return
+def _make_out(out: FsPath) -> None:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}") from None
+
+
+def _probe_out(out: FsPath) -> None:
+    try:
         fd, probe = tempfile.mkstemp(prefix=".elastica-nlp-probe-", dir=out)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
         raise ValueError(f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}") from None
+
+
+def _prepare_out(out: FsPath | None) -> None:
+    """Check before any computation that results can be written to ``out`` (create it)."""
+    if out is None:
+        return
+    _make_out(out)
+    _probe_out(out)
+
+
+@contextlib.contextmanager
+def _out_folder(out: FsPath | None) -> Iterator[None]:
+    """Hold ``--out`` for this run: create it, take its lock (one writer per folder,
+    :func:`~elastica_nlp.folder_lock.folder_lock`), then check that it is writable, all before any
+    computation. A second run into the same folder is refused here, having changed nothing."""
+    if out is None:
+        yield
+        return
+    _make_out(out)
+    with folder_lock(out, "--out"):
+        _probe_out(out)
+        yield
 
 
 def _checkpoint(args: argparse.Namespace, stem: str, progress: Progress) -> tuple[FsPath | None, bool]:
@@ -517,8 +544,10 @@ def _force_inputs(args, setup: PhysicalSetup | None) -> tuple[float, float | Non
 def _cmd_max_insertion(args, mode: str) -> int:
     channel, friction, disc, setup = _inputs(args)
     dF, F_limit = _force_inputs(args, setup)
-    _prepare_out(args.out)
-    with progress_bar(f"max-insertion {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
+    with (
+        _out_folder(args.out),
+        progress_bar(f"max-insertion {args.direction}", unit="eq", mode=mode, count_calls=True) as progress,
+    ):
         ck, resume = _checkpoint(args, f"max_insertion_{args.direction}", progress)
         r = run_max_insertion(
             channel,
@@ -544,9 +573,11 @@ def _cmd_max_insertion(args, mode: str) -> int:
 def _cmd_cycle(args, mode: str) -> int:
     channel, friction, disc, setup = _inputs(args)
     dF, F_limit = _force_inputs(args, setup)
-    _prepare_out(args.out)
     t0 = time.perf_counter()
-    with progress_bar(f"cycle {args.direction}", unit="eq", mode=mode, count_calls=True) as progress:
+    with (
+        _out_folder(args.out),
+        progress_bar(f"cycle {args.direction}", unit="eq", mode=mode, count_calls=True) as progress,
+    ):
         ck, resume = _checkpoint(args, f"cycle_{args.direction}", progress)
         r = run_cycle(
             channel,
@@ -576,10 +607,12 @@ def _cmd_sinusoid(args, mode: str) -> int:
     amplitude = _positive("amplitude", args.amplitude, "r_o")
     samples = sinusoid_samples(args.cycles, args.steps_per_quarter)  # checks cycles and steps_per_quarter
     every = _count("save_every", args.save_every)
-    _prepare_out(args.out)
     t0 = time.perf_counter()
     # the first sample (t = 0) is the unloaded start: every later one is a step of the bar
-    with progress_bar("sinusoid", total=len(samples) - 1, unit="sample", mode=mode) as progress:
+    with (
+        _out_folder(args.out),
+        progress_bar("sinusoid", total=len(samples) - 1, unit="sample", mode=mode) as progress,
+    ):
         ck, resume = _checkpoint(args, "sinusoid", progress)
         r = run_sinusoid(
             channel,

@@ -173,7 +173,7 @@ def _fmt(v, digits: int = 6) -> str:
 
 
 def _cmd_calibrate(args, mode: str) -> int:
-    from .cli import _disc, _prepare_out, _print_json
+    from .cli import _disc, _out_folder
 
     meas: Measurements = read_measurements(args.data)
     setup = _setup(args)
@@ -195,7 +195,15 @@ def _cmd_calibrate(args, mode: str) -> int:
         sigma["dl_B"] = args.sigma_dl_B
     if args.sigma_F is not None:
         sigma["F_A"] = args.sigma_F
-    _prepare_out(args.out)
+    # one writer per --out: a second calibration into the folder is refused before anything is written
+    with _out_folder(args.out):
+        return _calibrate(args, mode, meas, setup, channel, disc, sigma)
+
+
+def _calibrate(args, mode: str, meas: Measurements, setup, channel: Channel, disc, sigma: dict) -> int:
+    """The fit, its report and (with --out) its files, once the inputs are checked and --out is held."""
+    from .cli import _print_json
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonIdentifiableWarning)
         try:

@@ -237,7 +237,7 @@ def _format(rows: list[dict], cols: list[str]) -> list[str]:
 
 
 def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
-    from .cli import _prepare_out
+    from .cli import _out_folder
 
     kind = args.kind
     if args.dask is not None and args.workers is not None and args.workers < 1:
@@ -267,9 +267,18 @@ def _cmd_sweep(args: argparse.Namespace, mode: str) -> int:
     stem = None if args.out is None else args.out / f"sweep_{kind.replace('-', '_')}"
     if stem is not None:  # named by the message of a Ctrl-C (cli.main)
         args._checkpoint, args._finished = stem.with_suffix(".jsonl"), "cases"
+    # one writer per --out: a second sweep into the folder is refused here, before anything is written
+    with _out_folder(args.out):
+        return _sweep(args, mode, raw, run, setup, stem)
+
+
+def _sweep(
+    args: argparse.Namespace, mode: str, raw: list[dict], run: SweepRun, setup, stem: Path | None
+) -> int:
+    """Run the checked sweep, print its table and (with --out) write its files, --out held."""
+    kind = run.kind
     jsonl = None if stem is None else stem.with_suffix(".jsonl")
     if jsonl is not None:
-        _prepare_out(args.out)
         info = sweep_info(jsonl)
         if not args.resume and info is not None and not info["complete"] and info["rows"] > 0:
             raise ValueError(

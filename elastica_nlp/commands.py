@@ -20,14 +20,18 @@ and CSV files also carry them in mm, N and mJ (:func:`~elastica_nlp.units.si_rep
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import Any
+from typing import Any, TypeVar
 
 from ._validate import check_count, check_optional
 from .channels import Channel
+from .checkpoint import active_journal
+from .folder_lock import folder_lock
 from .inputs import Discretisation, Friction
 from .io import write_csv, write_json
 from .paper import UNITS, event_letter, output_phases, path_summary, sinusoid_times, write_paths_csv
@@ -39,6 +43,8 @@ from .sweep import SweepRun, columns, sweep
 from .units import PhysicalSetup, add_si_columns, si_report
 
 __all__ = ["CommandResult", "run_max_insertion", "run_cycle", "run_sinusoid", "run_sweep"]
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 #: what the commands take as ``progress``: a line per driver message (and a bar to advance)
 ProgressArg = Callable[[str], None] | Progress | None
@@ -102,10 +108,32 @@ def _folder(out: str | os.PathLike | None) -> FsPath | None:
     return None if out is None else FsPath(out)
 
 
+def _holds(folder_of: Callable[[dict], str | os.PathLike | None]) -> Callable[[F], F]:
+    """Run the command holding the lock of the folder it writes (``folder_of`` its keyword arguments),
+    one writer per folder (:func:`~elastica_nlp.folder_lock.folder_lock`; re-entrant: the command
+    line holds ``--out`` already); another run writing there now is refused before anything is done."""
+
+    def decorate(func: F) -> F:
+        @functools.wraps(func)
+        def run(*args: Any, **kwargs: Any):
+            folder = folder_of(kwargs)
+            with contextlib.nullcontext() if folder is None else folder_lock(FsPath(folder)):
+                return func(*args, **kwargs)
+
+        return run  # type: ignore[return-value]
+
+    return decorate
+
+
+def _out_of(kwargs: dict) -> str | os.PathLike | None:
+    return kwargs.get("out")
+
+
 def _with_checkpoint(files: list[str], checkpoint: str | os.PathLike | None) -> list[str]:
     return files if checkpoint is None else [*files, str(checkpoint)]
 
 
+@_holds(_out_of)
 def run_max_insertion(
     channel: Channel,
     friction: Friction,
@@ -173,6 +201,7 @@ def run_max_insertion(
     return CommandResult(d, m.path, si)
 
 
+@_holds(_out_of)
 def run_cycle(
     channel: Channel,
     friction: Friction,
@@ -267,6 +296,7 @@ def run_cycle(
     return CommandResult(s, p, si)
 
 
+@_holds(_out_of)
 def run_sinusoid(
     channel: Channel,
     friction: Friction,
@@ -328,7 +358,10 @@ def run_sinusoid(
         if report is not None:
             v = p.results[-1].values
             report.advance(state=f"dl_A = {v['dl_A']:+.4f}  dl_B = {v['dl_B']:+.6f}  {p.results[-1].label}")
-        if csv is not None and calls[0] % every == 0:
+        journal = active_journal()
+        # not while a checkpoint is replayed: the file would go back to an earlier sample, and a
+        # resume refused at a later line must leave the folder as it was
+        if csv is not None and calls[0] % every == 0 and not (journal is not None and journal.replaying):
             write_paths_csv(csv, [p], [sinusoid_times(p, amplitude)])
 
     try:
@@ -378,6 +411,7 @@ def run_sinusoid(
     return CommandResult(s, p, si)
 
 
+@_holds(lambda kw: None if kw.get("stem") is None else FsPath(kw["stem"]).parent)
 def run_sweep(
     cases: Sequence[Mapping],
     run: SweepRun,
