@@ -96,6 +96,10 @@ class CheckpointError(DataFileError):
     matters, and what is wrong. Raised before anything is written: a refused resume leaves the
     file as it was."""
 
+    def __init__(self, message: str) -> None:
+        # one line, whatever the file put into the message
+        super().__init__(" ".join(str(message).splitlines()))
+
 
 def libraries() -> dict[str, str]:
     """Versions of the numerical libraries the numbers depend on (recorded with every checkpoint
@@ -248,7 +252,7 @@ def _kind_problem(value: object, kind: str) -> str | None:
 def _check_record(rec: dict, where: str, first: bool, last: bool) -> None:
     """The record's fields and their types, and what a step's fields say of each other."""
     kind = rec.get("record")
-    if kind not in _FIELDS:
+    if not isinstance(kind, str) or kind not in _FIELDS:
         raise CheckpointError(f"{where}: not a checkpoint record (record = {json.dumps(kind)[:40]})")
     if (kind == "header") != first:
         raise CheckpointError(
@@ -295,7 +299,10 @@ def _read(path: Path) -> tuple[list[dict], list[int], list[int], int]:
     the byte offset of each line, and the bytes the complete lines take (a torn last line, cut off
     by a stop in the middle of its write, is not counted)."""
     where = _name(path)
-    values, offsets, end, _torn = read_jsonl_lines(path, "checkpoint")
+    try:
+        values, offsets, end, _torn = read_jsonl_lines(path, "checkpoint")
+    except DataFileError as exc:
+        raise CheckpointError(str(exc)) from None
     head = values[0] if values else None
     if not isinstance(head, dict) or head.get("record") != "header":
         raise CheckpointError(f"{str(path)!r} is not an elastica_nlp checkpoint (no header line)")
@@ -307,7 +314,10 @@ def _read(path: Path) -> tuple[list[dict], list[int], list[int], int]:
     records = []
     for i, value in enumerate(values, start=1):
         line = f"{where}, line {i}"
-        rec = check_checksum(value, line)
+        try:
+            rec = check_checksum(value, line)
+        except DataFileError as exc:
+            raise CheckpointError(str(exc)) from None
         _check_record(rec, line, i == 1, i == len(values))
         records.append(rec)
     return records, list(range(1, len(records) + 1)), offsets, end

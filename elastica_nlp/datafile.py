@@ -215,8 +215,12 @@ def read_jsonl_lines(
 def key_difference(got: object, want: object) -> str:
     """'unexpected a, b; no c': how the keys ``got`` differ from the keys ``want`` (for messages)."""
     extra, missing = sorted(set(got) - set(want)), sorted(set(want) - set(got))  # type: ignore[call-overload]
-    parts = ([f"unexpected {', '.join(map(str, extra))}"] if extra else []) + (
-        [f"no {', '.join(map(str, missing))}"] if missing else []
+
+    def name(k: object) -> str:  # a key read from a file may hold anything: quote the odd ones
+        return k if isinstance(k, str) and k.isidentifier() else json.dumps(k)[:40]
+
+    parts = ([f"unexpected {', '.join(map(name, extra))}"] if extra else []) + (
+        [f"no {', '.join(map(name, missing))}"] if missing else []
     )
     return "; ".join(parts)
 

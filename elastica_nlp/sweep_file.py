@@ -62,6 +62,10 @@ class SweepFileError(DataFileError):
     """A sweep file that cannot be resumed: the message (one line) names the file, the line and what
     is wrong. Raised before anything is written or computed."""
 
+    def __init__(self, message: str) -> None:
+        # one line, whatever the file put into the message
+        super().__init__(" ".join(str(message).splitlines()))
+
 
 def _close_in_child() -> None:
     """In a forked child (a worker of a fork-based process pool), drop the copies of the open
@@ -95,6 +99,13 @@ def _is_folder(path: Path) -> bool:
         return False
 
 
+def _unsealed(record: object, where: str) -> dict:
+    try:
+        return check_checksum(record, where)
+    except DataFileError as exc:
+        raise SweepFileError(str(exc)) from None
+
+
 def read_sweep(path: str | os.PathLike) -> tuple[dict, list[dict]]:
     """The header and the complete row records of the sweep file ``path`` (checksums checked and
     removed), with the line number of each row record under ``"line"``.
@@ -109,7 +120,10 @@ def read_sweep(path: str | os.PathLike) -> tuple[dict, list[dict]]:
     where = f"sweep file {str(path)!r}"
     if _is_folder(path):
         raise SweepFileError(f"{str(path)!r} is a folder, not a sweep file")
-    values, _, _ = read_jsonl(path, "sweep file")
+    try:
+        values, _, _ = read_jsonl(path, "sweep file")
+    except DataFileError as exc:
+        raise SweepFileError(str(exc)) from None
     head = values[0] if values else None
     if not isinstance(head, dict) or head.get("record") != "header":
         raise SweepFileError(f"{where} is not an elastica_nlp sweep file (no header line)")
@@ -117,7 +131,7 @@ def read_sweep(path: str | os.PathLike) -> tuple[dict, list[dict]]:
         raise SweepFileError(
             f"{where} has format {head.get('format')!r}, expected {SWEEP_FORMAT!r}: it cannot be resumed"
         )
-    header = check_checksum(head, f"{where}, line 1")
+    header = _unsealed(head, f"{where}, line 1")
     if set(header) != {"record", *_HEADER}:
         raise SweepFileError(
             f"{where}, line 1: a header with the wrong fields ({key_difference(header, _HEADER)})"
@@ -129,7 +143,7 @@ def read_sweep(path: str | os.PathLike) -> tuple[dict, list[dict]]:
     seen: dict[int, int] = {}
     for i, value in enumerate(values[1:], start=2):
         line = f"{where}, line {i}"
-        rec = check_checksum(value, line)
+        rec = _unsealed(value, line)
         if set(rec) != {"record", "index", "row"} or rec["record"] != "row":
             raise SweepFileError(
                 f"{line}: not a row record ({{'record': 'row', 'index': ..., 'row': {{...}}}})"
@@ -255,12 +269,10 @@ class SweepFile:
             if i is None:
                 continue  # a case this sweep does not ask for: its row is left out
             row = {**rec["row"], "index": i}
-            problem = None
-            if rec["row"].get("index") != rec["index"]:
+            problem = None if check_row is None else check_row(row, i)
+            if problem is None and rec["row"].get("index") != rec["index"]:
                 said = json.dumps(rec["row"].get("index"))[:40]
                 problem = f"the row says it is case {said}, its record {rec['index']}"
-            elif check_row is not None:
-                problem = check_row(row, i)
             if problem:
                 raise SweepFileError(f"{where}, line {rec['line']}: {' '.join(problem.split())}")
             kept[i] = row
