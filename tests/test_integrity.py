@@ -16,9 +16,11 @@ import os
 import re
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pytest
 from processes import cli
 
@@ -26,6 +28,7 @@ from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
 from elastica_nlp.checkpoint import CheckpointError, checkpoint_info
 from elastica_nlp.cli import main
 from elastica_nlp.datafile import with_checksum
+from elastica_nlp.folder_lock import FolderInUseError
 from elastica_nlp.inputs import Discretisation, Wall
 from elastica_nlp.nlp import get_problem
 from elastica_nlp.patterns import Pattern
@@ -658,6 +661,76 @@ def test_an_unedited_sweep_file_resumes_to_the_same_rows(swept, tmp_path, monkey
 
 
 # -- two writers, one folder (issue 20, item 2) ------------------------------------------------------
+#: another process that holds a folder's lock until its stdin is closed
+HOLDER = """
+import sys
+from elastica_nlp.folder_lock import folder_lock
+with folder_lock(sys.argv[1]):
+    print("held", flush=True)
+    sys.stdin.read()
+"""
+
+
+@pytest.fixture
+def held(tmp_path):
+    """A folder whose lock another process holds (as a run writing there would)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(out)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline() == "held\n"
+        yield out
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=60)
+
+
+def _calibration_data(folder: Path) -> str:
+    from elastica_nlp import Measurements
+    from elastica_nlp.paths import sinusoid_input
+
+    u = sinusoid_input(0.12, 0.5, 2)
+    f = folder / "data.csv"
+    Measurements(dl_A=u, dl_B=1e-4 * np.cos(np.arange(u.size))).to_csv(f)
+    return str(f)
+
+
+COMMANDS = {
+    "max-insertion": lambda t: ["max-insertion"],
+    "cycle": lambda t: ["cycle"],
+    "sinusoid": lambda t: ["sinusoid", "--cycles", "0.1"],
+    "sweep": lambda t: ["sweep", "max-insertion", "--psi-deg", "120", "--mu-clamp", "0.3", "--workers", "1"],
+    "calibrate": lambda t: ["calibrate", _calibration_data(t)],
+}
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_every_writer_is_refused_while_another_holds_the_folder(held, tmp_path, capsys, command, monkeypatch):
+    """Refused at once (exit 2, one line), before anything is computed or written."""
+    import elastica_nlp.stepper
+
+    monkeypatch.setattr(elastica_nlp.stepper.Stepper, "_solve", lambda *a, **k: pytest.fail("computed"))
+    argv = [*COMMANDS[command](tmp_path), "--out", str(held), "-q"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"elastica-nlp: error: --out {str(held)!r} is in use by another run (it holds the folder's lock): "
+        "wait for it to finish, or write into another folder"
+    )
+    assert list(held.iterdir()) == []
+
+
+def test_the_drivers_hold_the_folder_of_their_files(held):
+    """Python users: a checkpointed driver and a sweep with out= take the lock of their file's folder."""
+    with pytest.raises(FolderInUseError, match=r"checkpoint folder .* is in use by another run"):
+        load_unload(CH, FR, checkpoint=held / "c.jsonl")
+    with pytest.raises(FolderInUseError, match=r"sweep folder .* is in use by another run"):
+        sweep(SWEEP_CASES, workers=1, out=held / "s.jsonl")
+    assert list(held.iterdir()) == []
+
+
 def _race(*argvs: list[str]) -> list[tuple[int, str, str]]:
     """Start the commands at once; (exit status, stdout, stderr) of each."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
