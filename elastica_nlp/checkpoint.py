@@ -225,12 +225,13 @@ def _kind_problem(value: object, kind: str) -> str | None:
     elif kind == "objects":
         ok = isinstance(value, list) and all(isinstance(v, dict) for v in value)
     elif kind == "grid":
-        ok = isinstance(value, dict) and set(value) == {"nodes", "substeps"}
-        ok = ok and all(type(v) is int for v in value.values())
+        grid = value if isinstance(value, dict) else {}
+        ok = set(grid) == {"nodes", "substeps"} and all(type(v) is int for v in grid.values())
     elif kind == "events":
-        ok = isinstance(value, list) and all(isinstance(v, dict) for v in value)
+        events = value if isinstance(value, list) else None
+        ok = events is not None and all(isinstance(v, dict) for v in events)
         if ok:
-            for e in value:
+            for e in events:  # type: ignore[union-attr]
                 if set(e) != set(_EVENT_FIELDS):
                     return f"holds an event with the wrong fields ({key_difference(e, _EVENT_FIELDS)})"
                 bad = next(((k, p) for k, t in _EVENT_FIELDS.items() if (p := _kind_problem(e[k], t))), None)

@@ -224,18 +224,18 @@ def _solves(data: object, status: str, lam_x: np.ndarray, lam_g: np.ndarray, tan
     state's own. A Newton solve of the square system has no multipliers (they vanish: zero objective,
     nonsingular Jacobian) and is the only one with a branch tangent. The iteration counts themselves
     cannot be recomputed without solving again."""
-    ok = isinstance(data, list) and len(data) > 0
-    ok = ok and all(
+    triples = data if isinstance(data, list) else []
+    ok = len(triples) > 0 and all(
         isinstance(t, list) and len(t) == 3 and t[0] in _PHASES and type(t[1]) is int and t[1] >= -1
         and isinstance(t[2], str)
-        for t in data  # type: ignore[union-attr]
+        for t in triples
     )  # fmt: skip
     if not ok:
         raise ValueError(
             "state field 'solves' must hold [phase, iterations, status] triples (phase one of "
             f"{', '.join(_PHASES)}), got {json_text(data)}"
         )
-    solves = [(a, b, c) for a, b, c in data]  # type: ignore[union-attr]
+    solves = [(a, b, c) for a, b, c in triples]
     if solves[-1][2] != status:
         raise ValueError(f"state status {status!r} is not that of its last solve, {solves[-1][2]!r}")
     newton = status == "Newton_Converged"

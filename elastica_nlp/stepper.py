@@ -511,9 +511,10 @@ class Stepper:
 
     def _recorded_grid(self, data: dict) -> Discretisation:
         try:
-            return Discretisation(**data)
+            grid = Discretisation(**data)
         except (ValueError, TypeError) as exc:
             self.journal.refuse(f"grid: {exc}")  # type: ignore[union-attr]
+        return grid
 
     def _replayed(self, rec: dict, state: StepperState) -> StepOutcome:
         """The outcome of a recorded step, after checking that this stepper could have made it from

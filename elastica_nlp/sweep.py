@@ -476,7 +476,7 @@ def row_problem(row: dict, case: dict, run: SweepRun) -> str | None:
         if json.dumps(row[k]) != json.dumps(v):
             return f"{k} = {json.dumps(row[k])[:60]}, but its case has {json.dumps(v)[:60]}"
     results = _RESULT_COLUMNS[kind][1:]
-    derived = _derivative_columns(kind, run.sensitivities)
+    derived = _derivative_columns(kind, _sensitivity_names(run.sensitivities))
     if row["status"] == "error":
         filled = [c for c in (*results, *derived) if row[c] is not None]
         if filled:
