@@ -295,10 +295,10 @@ def _check_record(rec: dict, where: str, first: bool, last: bool) -> None:
         )
 
 
-def _read(path: Path) -> tuple[list[dict], list[int], list[int], int]:
-    """The complete records of a checkpoint (checksums checked and removed), their line numbers,
-    the byte offset of each line, and the bytes the complete lines take (a torn last line, cut off
-    by a stop in the middle of its write, is not counted)."""
+def _read(path: Path) -> tuple[list[dict], list[int], int]:
+    """The complete records of a checkpoint (checksums checked and removed; record ``k`` is on line
+    ``k + 1``), the byte offset of each line, and the bytes the complete lines take (a torn last
+    line, cut off by a stop in the middle of its write, is not counted)."""
     where = _name(path)
     try:
         values, offsets, end, _torn = read_jsonl_lines(path, "checkpoint")
@@ -321,7 +321,7 @@ def _read(path: Path) -> tuple[list[dict], list[int], list[int], int]:
             raise CheckpointError(str(exc)) from None
         _check_record(rec, line, i == 1, i == len(values))
         records.append(rec)
-    return records, list(range(1, len(records) + 1)), offsets, end
+    return records, offsets, end
 
 
 def checkpoint_info(path: str | os.PathLike) -> dict | None:
@@ -331,7 +331,7 @@ def checkpoint_info(path: str | os.PathLike) -> dict | None:
     path = Path(path)
     if not _exists(path):
         return None
-    records, _, _, _ = _read(path)
+    records, _, _ = _read(path)
     return {
         "operations": sum(r["record"] in ("init", "step") for r in records),
         "complete": records[-1]["record"] == "done",
@@ -378,13 +378,13 @@ class Journal:
         self._stack = contextlib.ExitStack()
         try:
             self._stack.enter_context(folder_lock(self.path.parent, "checkpoint folder"))
-            there = _exists(self.path)
+            there = _exists(self.path)  # a folder there, or one that cannot be read, is refused here
             if resume and there:
-                records, lines, offsets, end = _read(self.path)
+                records, offsets, end = _read(self.path)
                 self._check_header(records[0])
                 last = records[-1]["record"]
                 self._done, self._failed = last == "done", last == "failed"
-                for rec, line in zip(records, lines, strict=True):
+                for line, rec in enumerate(records, start=1):
                     if rec["record"] in ("init", "step"):
                         self._ops.append(rec)
                         self._lines.append(line)

@@ -442,6 +442,10 @@ def _edit_line(ck: Path, n: int, change) -> None:
     ck.write_bytes(b"\n".join(lines))
 
 
+def _shift_M_A(rec: dict) -> None:
+    rec["results"][-1]["values"]["M_A"] += 1e-3
+
+
 def _replace(old: bytes, new: bytes):
     return lambda ck: ck.write_bytes(ck.read_bytes().replace(old, new, 1))
 
@@ -467,6 +471,11 @@ REFUSALS = {
     "inconsistent": (
         lambda ck: _edit_line(ck, 3, lambda r: r["events"][0].update(kind="contact_inner")),
         r"line 3: event 0 \('contact_inner'",
+    ),
+    # refused at the last operation on record: where a refusal used to append 'failed'
+    "inconsistent last step": (
+        lambda ck: _edit_line(ck, ck.read_bytes().count(b"\n"), _shift_M_A),
+        r"line \d+: result \d: state field 'values\.M_A' = .* is not the",
     ),
 }
 
