@@ -5,11 +5,7 @@ the path-dependent friction state and locates contact-pattern transitions exactl
 """
 
 from ._version import __version__ as __version__
-from .calibrate import Calibration, CalibrationError, NonIdentifiableWarning, calibrate
-from .equilibrium import EquilibriumError, Guess, Reference, StepResult, arc_guess, solve_equilibrium
-from .inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
-from .measurements import Measurements, MeasurementsError, read_measurements
-from .paths import (
+from .drivers.paths import (
     MaxInsertion,
     Path,
     displacement_history,
@@ -18,9 +14,22 @@ from .paths import (
     sinusoid,
     sinusoid_input,
 )
-from .patterns import ClampMode, Contact, Control, Pattern, WallMode
-from .progress import Progress, progress_bar
-from .sensitivity import (
+from .mechanics.equilibrium import (
+    EquilibriumError,
+    Guess,
+    Reference,
+    StepResult,
+    arc_guess,
+    solve_equilibrium,
+)
+from .mechanics.patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .model.inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
+from .model.units import PAPER_BENCH, PhysicalSetup
+from .runtime.progress import Progress, progress_bar
+from .stepping.stepper import Event, StepOutcome, Stepper, StepperError, StepperState
+from .studies.calibrate import Calibration, CalibrationError, NonIdentifiableWarning, calibrate
+from .studies.measurements import Measurements, MeasurementsError, read_measurements
+from .studies.sensitivity import (
     MaxInsertionSensitivity,
     PathSensitivity,
     SensitivityError,
@@ -31,8 +40,6 @@ from .sensitivity import (
     sensitivity_columns,
     sinusoid_sensitivities,
 )
-from .stepper import Event, StepOutcome, Stepper, StepperError, StepperState
-from .units import PAPER_BENCH, PhysicalSetup
 
 __all__ = [
     "Calibration",

@@ -4,7 +4,7 @@ Acrylic channel r_i = 8 cm, r_o = 10 cm, span angle psi = 150 deg; SK5 carbon-st
 E = 205 GPa, 46 mm wide and 0.1 mm thick (bending about the thin direction, EI = E b h^3/12);
 wall friction mu_l = 0.5, clamp friction mu_B = 1.0. The input end A is moved sinusoidally by
 3 cm for two cycles; the output end B lags. The physical set-up is built from these SI values
-(elastica_nlp.units.PhysicalSetup), the input amplitude converted from mm, and the output
+(elastica_nlp.model.units.PhysicalSetup), the input amplitude converted from mm, and the output
 amplitudes reported in mm next to the paper's Fig. 7 (0.126 and 0.132 r_o, i.e. 12.6 and
 13.2 mm at the top and the valley).
 
@@ -31,11 +31,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from elastica_nlp import Discretisation, Friction, sinusoid
-from elastica_nlp.io import write_csv, write_json
-from elastica_nlp.paper import PAPER, PRINTED, sinusoid_times
-from elastica_nlp.plotting import save_png
-from elastica_nlp.progress import progress_bar, resolve_mode
-from elastica_nlp.units import PhysicalSetup
+from elastica_nlp.files.io import write_csv, write_json
+from elastica_nlp.model.units import PhysicalSetup
+from elastica_nlp.paper.values import PAPER, PRINTED, sinusoid_times
+from elastica_nlp.plots.plotting import save_png
+from elastica_nlp.runtime.progress import progress_bar, resolve_mode
 
 #: Section 5's bench, in SI
 BENCH = {
@@ -102,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     mode = resolve_mode(quiet=args.quiet, verbose=args.verbose)
-    from elastica_nlp.paths import sinusoid_samples
+    from elastica_nlp.drivers.paths import sinusoid_samples
 
     n = len(sinusoid_samples(args.cycles, args.steps_per_quarter)) - 1
     with progress_bar("bench sinusoid", total=n, unit="sample", mode=mode) as progress:

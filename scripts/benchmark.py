@@ -6,7 +6,7 @@ Measures, in this order (so that the first cycles include the problem builds of 
    the Fig. 7 sinusoid (amplitude 0.3, 2 cycles): wall time of the stepper (first run in this
    process, with builds, and a second run with every problem cached), solves per accepted step
    and per located event, Newton and Ipopt iterations, the verification's share; and the
-   baseline: :func:`elastica_nlp.shooting.shoot` chained through the same accepted states, each
+   baseline: :func:`elastica_nlp.mechanics.shooting.shoot` chained through the same accepted states, each
    started from the previous state's values (the paper's method as a careful user writes it; it
    does not locate events, so it is a lower bound for a shooting path).
 2. **Steps** -- every accepted state of the Fig. 5 and Fig. 6 cycles solved again, warm-started
@@ -45,10 +45,10 @@ import numpy as np
 
 import elastica_nlp
 from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
-from elastica_nlp.equilibrium import PROFILE
-from elastica_nlp.io import write_csv, write_json
-from elastica_nlp.shooting import VALUE_KEYS, shoot_like
-from elastica_nlp.stepper import SOLVE_COUNTS
+from elastica_nlp.files.io import write_csv, write_json
+from elastica_nlp.mechanics.equilibrium import PROFILE
+from elastica_nlp.mechanics.shooting import VALUE_KEYS, shoot_like
+from elastica_nlp.stepping.stepper import SOLVE_COUNTS
 
 CHANNEL = CircularChannel.from_degrees(150.0, 0.8)
 MU_B = 1.0
@@ -192,7 +192,7 @@ def _command(sub: str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         code = (
             "import resource, sys, time\n"
-            "from elastica_nlp.cli import main\n"
+            "from elastica_nlp.cli.app import main\n"
             "t = time.perf_counter()\n"
             f"rc = main([{sub!r}, '--out', {tmp!r}])\n"
             "print('BENCH', rc, time.perf_counter() - t,"
@@ -214,7 +214,7 @@ def _command(sub: str) -> dict:
 
 
 def _has_command(sub: str) -> bool:
-    from elastica_nlp.cli import build_parser
+    from elastica_nlp.cli.app import build_parser
 
     subs = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
     return any(sub in a.choices for a in subs)

@@ -4,7 +4,7 @@
 mu_B = 1, pushed until clamp B slips (Delta_l_max^(C), point d of the paper's Fig. 5). The rod
 lies on the outer wall from C to D in sliding line contact; the arrows are the concentrated wall
 forces at C and D and the distributed load along C-D, normal q and friction mu_l q (Liu & Chen
-2012, Fig. 3 and eq. 33-36), drawn by :func:`elastica_nlp.plotting.plot_rod`. Beside it,
+2012, Fig. 3 and eq. 33-36), drawn by :func:`elastica_nlp.plots.plotting.plot_rod`. Beside it,
 ``rod_max_insertion.csv`` holds the rod (s, theta, x, y, M) and ``rod_max_insertion.json`` the
 case, Delta_l_max, F_max, the forces at A, C, D and B and the load q along C-D.
 
@@ -22,9 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from elastica_nlp import CircularChannel, Friction, max_insertion
-from elastica_nlp.io import write_csv, write_json
-from elastica_nlp.paper import PAPER, add_script_options, script_numerics
-from elastica_nlp.plotting import plot_rod
+from elastica_nlp.files.io import write_csv, write_json
+from elastica_nlp.paper.values import PAPER, add_script_options, script_numerics
+from elastica_nlp.plots.plotting import plot_rod
 
 STEM = "rod_max_insertion"
 

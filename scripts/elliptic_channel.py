@@ -27,9 +27,9 @@ from pathlib import Path
 
 from elastica_nlp import CircularChannel, Friction, load_unload
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.io import write_json
-from elastica_nlp.paper import add_script_options, path_summary, script_numerics, write_paths_csv
-from elastica_nlp.plotting import plot_cycle, plot_rod
+from elastica_nlp.files.io import write_json
+from elastica_nlp.paper.values import add_script_options, path_summary, script_numerics, write_paths_csv
+from elastica_nlp.plots.plotting import plot_cycle, plot_rod
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from elastica_nlp import CircularChannel, Friction, StepperError, max_insertion, sinusoid
-from elastica_nlp.io import write_json
+from elastica_nlp.files.io import write_json
 
 RUNS = ("sinusoid", "push", "pull")
 

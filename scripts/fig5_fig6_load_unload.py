@@ -17,8 +17,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from elastica_nlp.io import atomic_write_text, write_csv, write_json
-from elastica_nlp.paper import (
+from elastica_nlp.files.io import atomic_write_text, write_csv, write_json
+from elastica_nlp.paper.values import (
     UNITS,
     add_script_options,
     event_sequence,

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from elastica_nlp import CircularChannel, Friction, max_insertion
-from elastica_nlp.io import atomic_write_text, write_csv, write_json
-from elastica_nlp.paper import (
+from elastica_nlp.files.io import atomic_write_text, write_csv, write_json
+from elastica_nlp.paper.values import (
     ETA,
     MU_CLAMP,
     PAPER,
@@ -32,7 +32,7 @@ from elastica_nlp.paper import (
     run_sinusoid,
     script_numerics,
 )
-from elastica_nlp.paper import threshold_amplitude as find_threshold
+from elastica_nlp.paper.values import threshold_amplitude as find_threshold
 
 
 def main(argv: Sequence[str] | None = None) -> int:

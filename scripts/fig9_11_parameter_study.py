@@ -30,10 +30,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from elastica_nlp.io import write_csv, write_json
-from elastica_nlp.paper import PAPER, UNITS
-from elastica_nlp.plotting import save_png
-from elastica_nlp.sweep import sweep_info, sweep_max_insertion
+from elastica_nlp.files.io import write_csv, write_json
+from elastica_nlp.paper.values import PAPER, UNITS
+from elastica_nlp.plots.plotting import save_png
+from elastica_nlp.studies.sweep import sweep_info, sweep_max_insertion
 
 #: The three figures: fixed parameters and the one that varies between curves.
 FIGURES = {
@@ -60,7 +60,8 @@ COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange"]
 
 
 def cot_half(psi_deg: float) -> float:
-    """cot(psi/2) as :mod:`elastica_nlp.sweep` computes it (1 / tan): the threshold case is the same float."""
+    """cot(psi/2) as :mod:`elastica_nlp.studies.sweep` computes it (1 / tan): the threshold case is the
+    same float."""
     return 1.0 / math.tan(math.radians(psi_deg) / 2)
 
 

@@ -30,8 +30,8 @@ from matplotlib.figure import Figure
 
 from elastica_nlp import Friction, sinusoid
 from elastica_nlp.channels import CentrelineChannel
-from elastica_nlp.io import write_json
-from elastica_nlp.paper import (
+from elastica_nlp.files.io import write_json
+from elastica_nlp.paper.values import (
     add_script_options,
     output_phases,
     path_summary,
@@ -39,7 +39,7 @@ from elastica_nlp.paper import (
     sinusoid_times,
     write_paths_csv,
 )
-from elastica_nlp.plotting import plot_rod
+from elastica_nlp.plots.plotting import plot_rod
 
 
 def main(argv: Sequence[str] | None = None) -> int:

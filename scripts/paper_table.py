@@ -1,6 +1,6 @@
 """The table "quantity | paper | ours | difference" of Liu & Chen (2012), Sections 4 and 6.
 
-The same run as ``elastica-nlp paper`` (both call :func:`elastica_nlp.paper.run_paper`): the four
+The same run as ``elastica-nlp paper`` (both call :func:`elastica_nlp.paper.values.run_paper`): the four
 Delta_l_max of Figs 5-6 with their pattern sequences, Fig. 7's output amplitudes, the threshold
 amplitude, psi = 165 deg / mu_B = 0.3 and psi = 120 deg / mu_B = 0.3. Writes every figure with
 its CSV and JSON, and paper_table.{txt,csv,json}; exit status 1 if a checked value disagrees.
@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from elastica_nlp.paper import add_script_options, format_table, run_paper, script_numerics
+from elastica_nlp.paper.values import add_script_options, format_table, run_paper, script_numerics
 
 
 def main(argv: Sequence[str] | None = None) -> int:

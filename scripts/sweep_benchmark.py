@@ -39,8 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from elastica_nlp.io import write_json
-from elastica_nlp.sweep import grid_cases, sweep
+from elastica_nlp.files.io import write_json
+from elastica_nlp.studies.sweep import grid_cases, sweep
 
 __all__ = ["main", "cases"]
 
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 Client(cluster) as client,
             ):  # fmt: skip
                 # like the pool's forked processes, the workers have the package imported (not built)
-                client.run(importlib.import_module, "elastica_nlp.sweep")
+                client.run(importlib.import_module, "elastica_nlp.studies.sweep")
                 rows, t = _timed(lambda: sweep(cs, run=args.kind, client=client))
             runs["dask_local_cluster"] = {
                 "seconds": t,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from elastica_nlp.inputs import CircularChannel, Friction
+from elastica_nlp.model.inputs import CircularChannel, Friction
 
 
 @pytest.fixture
@@ -75,6 +75,6 @@ def shoot_like():
     """``shoot_like(result, guess)``: re-solve an NLP :class:`StepResult` with the independent
     shooting baseline, with the same contact, wall, friction modes, control, input value and
     references (``result.reference``) as the NLP solve; ``guess`` is a dict of starting values."""
-    from elastica_nlp.shooting import shoot_like as run
+    from elastica_nlp.mechanics.shooting import shoot_like as run
 
     return run

@@ -49,7 +49,7 @@ def _circle() -> tuple:
     """The channel argument of get_problem, where the code takes one (after the refactor)."""
     import inspect
 
-    from elastica_nlp.nlp import get_problem
+    from elastica_nlp.mechanics.nlp import get_problem
 
     if len(inspect.signature(get_problem).parameters) < 3:
         return ()
@@ -60,9 +60,9 @@ def _circle() -> tuple:
 
 def graph_values(contact: str, wall: str | None, nodes: int, substeps: int) -> dict:
     """g, dg/dx (nonzeros) and the outputs of one NLP at a reproducible point near the arc."""
-    from elastica_nlp.inputs import Discretisation
-    from elastica_nlp.nlp import OUTPUTS, get_problem
-    from elastica_nlp.patterns import Pattern
+    from elastica_nlp.mechanics.nlp import OUTPUTS, get_problem
+    from elastica_nlp.mechanics.patterns import Pattern
+    from elastica_nlp.model.inputs import Discretisation
 
     pattern = Pattern.free() if contact == "none" else Pattern(contact, wall)
     prob = get_problem(pattern, Discretisation(nodes=nodes, substeps=substeps), *_circle())
@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> None:
     """Record the paths (``--graphs`` also re-records the graphs, which otherwise stay as recorded)."""
     import sys
 
-    from elastica_nlp.nlp import OUTPUTS
+    from elastica_nlp.mechanics.nlp import OUTPUTS
 
     args = sys.argv[1:] if argv is None else argv
     if "--graphs" in args or not GUARD.exists():

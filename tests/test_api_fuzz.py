@@ -18,10 +18,14 @@ import casadi as ca
 import pytest
 
 import elastica_nlp as e
-from elastica_nlp import channels, plotting, sensitivity, shooting, sweep, units
-from elastica_nlp.calibrate import plot_calibration, synthetic_measurements
-from elastica_nlp.progress import progress_bar
-from elastica_nlp.reproduce import ReproduceSettings, reproduce
+from elastica_nlp import channels
+from elastica_nlp.mechanics import shooting
+from elastica_nlp.model import units
+from elastica_nlp.paper.reproduce import ReproduceSettings, reproduce
+from elastica_nlp.plots import plotting
+from elastica_nlp.runtime.progress import progress_bar
+from elastica_nlp.studies import sensitivity, sweep
+from elastica_nlp.studies.calibrate import plot_calibration, synthetic_measurements
 
 CH = e.CircularChannel.from_degrees(150.0, 0.8)
 FR = e.Friction(0.5, 1.0)

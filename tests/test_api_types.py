@@ -28,9 +28,9 @@ from elastica_nlp import (
     sinusoid_input,
     solve_equilibrium,
 )
-from elastica_nlp.plotting import plot_cycle, plot_sinusoid
-from elastica_nlp.shooting import shoot
-from elastica_nlp.sweep import grid_cases, sweep_max_insertion
+from elastica_nlp.mechanics.shooting import shoot
+from elastica_nlp.plots.plotting import plot_cycle, plot_sinusoid
+from elastica_nlp.studies.sweep import grid_cases, sweep_max_insertion
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)

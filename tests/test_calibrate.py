@@ -1,4 +1,5 @@
-"""Calibration (elastica_nlp.calibrate, elastica_nlp.measurements, ``elastica-nlp calibrate``).
+"""Calibration (elastica_nlp.studies.calibrate, elastica_nlp.studies.measurements, ``elastica-nlp
+calibrate``).
 
 The fits use synthetic histories the model itself generates at known (mu_l, mu_B) on the paper's
 channel (psi = 150 deg, eta = 0.8), with seeded independent Gaussian noise of a stated size, one input
@@ -21,13 +22,13 @@ from elastica_nlp import (
     Measurements,
     MeasurementsError,
     NonIdentifiableWarning,
-    calibrate,
     read_measurements,
     sinusoid_input,
 )
-from elastica_nlp.calibrate import model_history, synthetic_measurements
-from elastica_nlp.cli import main
-from elastica_nlp.paths import sinusoid_samples
+from elastica_nlp.cli.app import main
+from elastica_nlp.drivers.paths import sinusoid_samples
+from elastica_nlp.studies import calibrate
+from elastica_nlp.studies.calibrate import model_history, synthetic_measurements
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 TRUTH = Friction(mu_wall=0.5, mu_clamp=1.0)

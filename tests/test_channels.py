@@ -307,7 +307,7 @@ def test_screened_clearance_minima_are_the_exact_ones(aspect):
     it is and its neighbours as clearance() does, on point groups near, far from and through the
     walls; the screened values elsewhere are within the sample spacing of the exact ones."""
     from elastica_nlp.channels import EllipticChannel
-    from elastica_nlp.inputs import Wall
+    from elastica_nlp.model.inputs import Wall
 
     ch = EllipticChannel(150.0, 0.8, aspect)
     rng = np.random.default_rng(7)

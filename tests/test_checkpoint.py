@@ -16,9 +16,9 @@ import pytest
 from processes import cli, lines_in, run_and_stop
 
 from elastica_nlp import CircularChannel, Friction, Stepper, load_unload, max_insertion, sinusoid
-from elastica_nlp.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
-from elastica_nlp.datafile import with_checksum
-from elastica_nlp.sweep import grid_cases, sweep_max_insertion
+from elastica_nlp.files.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
+from elastica_nlp.files.datafile import with_checksum
+from elastica_nlp.studies.sweep import grid_cases, sweep_max_insertion
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)
@@ -254,7 +254,7 @@ def test_ctrl_c_keeps_the_steps_and_says_how_to_resume(tmp_path):
 def test_a_failed_run_is_marked_and_does_not_block_the_next(tmp_path, capsys):
     """A run that ends with an error is finished (a resume would meet the same error): its
     checkpoint says so and the next run may replace it; a stopped run's may not."""
-    from elastica_nlp.cli import main
+    from elastica_nlp.cli.app import main
 
     out = tmp_path / "out"
     ck = out / "max_insertion_push.checkpoint.jsonl"

@@ -1,4 +1,4 @@
-"""The no-maximal-insertion criterion (elastica_nlp.clamp_limit): the taut-string limit of the clamp
+"""The no-maximal-insertion criterion (elastica_nlp.stepping.clamp_limit): the taut-string limit of the clamp
 ratio under tension against an independent construction, and the decision rule on series whose
 answer is known."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from elastica_nlp import CircularChannel
-from elastica_nlp.clamp_limit import RatioSample, judge_clamp, tension_limit
+from elastica_nlp.stepping.clamp_limit import RatioSample, judge_clamp, tension_limit
 
 
 def _string_angle(ch: CircularChannel) -> float:

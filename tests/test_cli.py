@@ -1,4 +1,4 @@
-"""The command-line interface, run in-process through ``elastica_nlp.cli.main``.
+"""The command-line interface, run in-process through ``elastica_nlp.cli.app.main``.
 
 Reference values are the paper's (Liu & Chen 2012, Sections 4 and 6), printed to three
 decimals: Delta_l_max^(C) = 0.174 for mu_l = 0.5 (Fig. 5), no Delta_l_max for psi = 120 deg
@@ -12,8 +12,8 @@ import json
 
 import pytest
 
-from elastica_nlp.cli import main
-from elastica_nlp.paths import ROW_COLUMNS
+from elastica_nlp.cli.app import main
+from elastica_nlp.drivers.paths import ROW_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -158,8 +158,8 @@ def test_sinusoid_fig7(capsys, tmp_path) -> None:
 # -- issue 7, item 5: options that mean what they say ------------------------------------------
 def _no_computation(monkeypatch):
     """Make any computation fail loudly: input problems must be found before it starts."""
-    import elastica_nlp.cli as cli
-    import elastica_nlp.commands as commands
+    import elastica_nlp.cli.app as cli
+    import elastica_nlp.cli.commands as commands
 
     def boom(*a, **k):
         raise AssertionError("the computation started")
@@ -253,7 +253,7 @@ def test_span_angle_echoed_as_given(capsys):
 def test_sinusoid_samples_include_every_reversal_and_the_end():
     import numpy as np
 
-    from elastica_nlp.paths import sinusoid_input, sinusoid_samples
+    from elastica_nlp.drivers.paths import sinusoid_input, sinusoid_samples
 
     t = sinusoid_samples(1.1, 12)
     assert {0.25, 0.75} <= set(t.tolist()) and t[-1] == 1.1 and np.all(np.diff(t) > 0)

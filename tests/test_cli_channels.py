@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from elastica_nlp.cli import main
+from elastica_nlp.cli.app import main
 
 ELLIPSE = 'kind = "elliptic"\npsi_deg = 150\neta = 0.8\naspect = 1.1\n'
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -1,5 +1,5 @@
 """Physical units end to end (issue 10, item 3): SI options in, mm / N / mJ out, checked against
-:class:`elastica_nlp.units.PhysicalSetup` (itself checked against hand-computed bench values in
+:class:`elastica_nlp.model.units.PhysicalSetup` (itself checked against hand-computed bench values in
 tests/test_units.py); inconsistent sets of options are one-line errors."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from elastica_nlp.cli import main
-from elastica_nlp.units import PAPER_BENCH, SI_QUANTITIES, PhysicalSetup
+from elastica_nlp.cli.app import main
+from elastica_nlp.model.units import PAPER_BENCH, SI_QUANTITIES, PhysicalSetup
 
 #: the paper's bench written out in SI (Section 5)
 BENCH_SI = ["--r-outer", "0.1", "--r-inner", "0.08", "--youngs-modulus", "205e9", "--width", "0.046",

@@ -1,4 +1,4 @@
-"""The commands' computations without the command line (elastica_nlp.commands): the summaries the
+"""The commands' computations without the command line (elastica_nlp.cli.commands): the summaries the
 CLI prints with --json, the files they list, and no output on stdout or stderr.
 
 Paper's channel and friction (Liu & Chen 2012, Section 4): psi = 150 deg, eta = 0.8, mu_l = 0.5,
@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from elastica_nlp import CircularChannel, Friction, PhysicalSetup
-from elastica_nlp.cli import main
-from elastica_nlp.commands import CommandResult, run_cycle, run_max_insertion, run_sweep
-from elastica_nlp.io import clean
-from elastica_nlp.sweep import SweepRun
+from elastica_nlp.cli.app import main
+from elastica_nlp.cli.commands import CommandResult, run_cycle, run_max_insertion, run_sweep
+from elastica_nlp.files.io import clean
+from elastica_nlp.studies.sweep import SweepRun
 
 CHANNEL = CircularChannel.from_degrees(150.0, 0.8)
 FRICTION = Friction(mu_wall=0.5, mu_clamp=1.0)

@@ -3,7 +3,7 @@
 The NLP integrates eq. (6)-(9) with classical RK4 on ``nodes`` equal intervals per free
 segment. With one RK4 step per interval (substeps = 1) the error of every unknown should fall
 as nodes^-4 (``Discretisation().order``). The exact solution is the independent shooting
-baseline (:mod:`elastica_nlp.shooting`, DOP853 at rtol 1e-12, Newton to ~1e-11); Ipopt runs at
+baseline (:mod:`elastica_nlp.mechanics.shooting`, DOP853 at rtol 1e-12, Newton to ~1e-11); Ipopt runs at
 tol 1e-13. At the finest grid, N = 64, the errors are still ~2e-9 or more, far above both, so
 the fitted slope measures the discretisation alone.
 
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from elastica_nlp import Discretisation, SolverOptions
-from elastica_nlp.shooting import VALUE_KEYS
-from elastica_nlp.state import CONVERGED
+from elastica_nlp.mechanics.shooting import VALUE_KEYS
+from elastica_nlp.mechanics.state import CONVERGED
 
 NODES = (8, 16, 32, 64)
 #: Ipopt tolerance; the verification tolerance is loosened because the coarse grids are

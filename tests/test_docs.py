@@ -137,7 +137,7 @@ def built_constraint_names() -> set[str]:
     """The constraint names of every pattern's NLP on the circle and on a general wall."""
     from elastica_nlp import Discretisation, Pattern
     from elastica_nlp.channels import CircularChannel, EllipticChannel
-    from elastica_nlp.nlp import EquilibriumProblem
+    from elastica_nlp.mechanics.nlp import EquilibriumProblem
 
     disc = Discretisation(nodes=2, substeps=1)
     patterns = [Pattern.free()] + [f(w) for f in (Pattern.point, Pattern.line) for w in ("outer", "inner")]

@@ -17,7 +17,7 @@ import pytest
 
 from elastica_nlp import CircularChannel, Friction, load_unload, max_insertion, sinusoid
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.shooting import VALUE_KEYS, WALL_KEYS, shoot_like
+from elastica_nlp.mechanics.shooting import VALUE_KEYS, WALL_KEYS, shoot_like
 
 TOL = 1e-6  # NLP against shooting, relative above 1 (the verification tolerance)
 FR = Friction(0.5, 1.0)

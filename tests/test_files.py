@@ -11,9 +11,9 @@ import stat
 import numpy as np
 import pytest
 
-from elastica_nlp.cli import main
-from elastica_nlp.io import atomic_write_bytes, write_csv, write_json
-from elastica_nlp.paths import ROW_COLUMNS
+from elastica_nlp.cli.app import main
+from elastica_nlp.drivers.paths import ROW_COLUMNS
+from elastica_nlp.files.io import atomic_write_bytes, write_csv, write_json
 
 NUMERIC = [
     c for c in ROW_COLUMNS if c not in ("event", "pattern", "wall", "wall_mode", "clamp_mode", "label")
@@ -93,7 +93,7 @@ def test_files_get_the_umask_permissions(tmp_path, umask):
     """Result files get 0666 minus the umask, like any file the user creates (mkstemp gave 0600)."""
     from matplotlib.figure import Figure
 
-    from elastica_nlp.plotting import save_png
+    from elastica_nlp.plots.plotting import save_png
 
     old = os.umask(umask)
     try:

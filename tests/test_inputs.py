@@ -1,4 +1,4 @@
-"""Validation of the frozen input objects in elastica_nlp.inputs."""
+"""Validation of the frozen input objects in elastica_nlp.model.inputs."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from contextlib import AbstractContextManager
 import numpy as np
 import pytest
 
-from elastica_nlp.inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
+from elastica_nlp.model.inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
 
 NON_FINITE_OR_NOT_NUMBERS = [math.nan, math.inf, -math.inf, "0.5", None, True, [0.5]]
 

@@ -25,15 +25,15 @@ import pytest
 from processes import cli
 
 from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
-from elastica_nlp.checkpoint import CheckpointError, checkpoint_info
-from elastica_nlp.cli import main
-from elastica_nlp.datafile import with_checksum
-from elastica_nlp.folder_lock import FolderInUseError
-from elastica_nlp.inputs import Discretisation, Wall
-from elastica_nlp.nlp import get_problem
-from elastica_nlp.patterns import Pattern
-from elastica_nlp.sweep import grid_cases, sweep
-from elastica_nlp.sweep_file import read_sweep
+from elastica_nlp.cli.app import main
+from elastica_nlp.files.checkpoint import CheckpointError, checkpoint_info
+from elastica_nlp.files.datafile import with_checksum
+from elastica_nlp.files.folder_lock import FolderInUseError
+from elastica_nlp.mechanics.nlp import get_problem
+from elastica_nlp.mechanics.patterns import Pattern
+from elastica_nlp.model.inputs import Discretisation, Wall
+from elastica_nlp.studies.sweep import grid_cases, sweep
+from elastica_nlp.studies.sweep_file import read_sweep
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)
@@ -626,7 +626,7 @@ SWEEP_EDITS = [
 def test_a_bad_sweep_row_is_refused_before_anything_is_computed(swept, tmp_path, monkeypatch, edit, match):
     """Before: a row {} gave a KeyError after every case was computed, on every later resume; a
     wrong psi or dl_max "abc" went into the CSV. Now each is one line naming the file and the line."""
-    import elastica_nlp.sweep as sweep_module
+    import elastica_nlp.studies.sweep as sweep_module
 
     src, _ = swept
     recs = records(src)
@@ -657,7 +657,7 @@ def test_a_sweep_row_changed_without_its_checksum_is_damage(swept, tmp_path):
 
 
 def test_an_unedited_sweep_file_resumes_to_the_same_rows(swept, tmp_path, monkeypatch):
-    import elastica_nlp.sweep as sweep_module
+    import elastica_nlp.studies.sweep as sweep_module
 
     src, rows = swept
     path = tmp_path / "s.jsonl"
@@ -673,7 +673,7 @@ def test_an_unedited_sweep_file_resumes_to_the_same_rows(swept, tmp_path, monkey
 #: another process that holds a folder's lock until its stdin is closed
 HOLDER = """
 import sys
-from elastica_nlp.folder_lock import folder_lock
+from elastica_nlp.files.folder_lock import folder_lock
 with folder_lock(sys.argv[1]):
     print("held", flush=True)
     sys.stdin.read()
@@ -698,7 +698,7 @@ def held(tmp_path):
 
 def _calibration_data(folder: Path) -> str:
     from elastica_nlp import Measurements
-    from elastica_nlp.paths import sinusoid_input
+    from elastica_nlp.drivers.paths import sinusoid_input
 
     u = sinusoid_input(0.12, 0.5, 2)
     f = folder / "data.csv"
@@ -718,9 +718,11 @@ COMMANDS = {
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_every_writer_is_refused_while_another_holds_the_folder(held, tmp_path, capsys, command, monkeypatch):
     """Refused at once (exit 2, one line), before anything is computed or written."""
-    import elastica_nlp.stepper
+    import elastica_nlp.stepping.stepper
 
-    monkeypatch.setattr(elastica_nlp.stepper.Stepper, "_solve", lambda *a, **k: pytest.fail("computed"))
+    monkeypatch.setattr(
+        elastica_nlp.stepping.stepper.Stepper, "_solve", lambda *a, **k: pytest.fail("computed")
+    )
     argv = [*COMMANDS[command](tmp_path), "--out", str(held), "-q"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()

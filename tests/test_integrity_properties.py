@@ -25,12 +25,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import elastica_nlp.sweep as sweep_module
+import elastica_nlp.studies.sweep as sweep_module
 from elastica_nlp import CircularChannel, Friction, Stepper, load_unload
-from elastica_nlp.checkpoint import CheckpointError
-from elastica_nlp.datafile import with_checksum
-from elastica_nlp.sweep import SweepRun, grid_cases, row_problem, sweep
-from elastica_nlp.sweep_file import SweepFileError
+from elastica_nlp.files.checkpoint import CheckpointError
+from elastica_nlp.files.datafile import with_checksum
+from elastica_nlp.studies.sweep import SweepRun, grid_cases, row_problem, sweep
+from elastica_nlp.studies.sweep_file import SweepFileError
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)

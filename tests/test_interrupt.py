@@ -9,9 +9,9 @@ import time
 import pytest
 
 from elastica_nlp import CircularChannel, Friction
-from elastica_nlp.interrupt import check_interrupt, deferred_interrupts, deferring
-from elastica_nlp.paths import load_unload
-from elastica_nlp.progress import progress_bar
+from elastica_nlp.drivers.paths import load_unload
+from elastica_nlp.runtime.interrupt import check_interrupt, deferred_interrupts, deferring
+from elastica_nlp.runtime.progress import progress_bar
 
 
 def _ctrl_c() -> None:

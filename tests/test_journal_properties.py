@@ -1,7 +1,7 @@
 """Property test of the reproduce journal's reader (issue 15, item 1): whatever the file holds
 (arbitrary JSON values and byte strings as lines, lines of a real journal mutated byte by byte,
 a torn tail), ``reproduce(resume=True)`` either refuses it with the library's own one-line
-:class:`~elastica_nlp.datafile.DataFileError` naming the file, or takes from it only jobs a real
+:class:`~elastica_nlp.files.datafile.DataFileError` naming the file, or takes from it only jobs a real
 run recorded, with their numbers unchanged; it never changes a byte of the folder and answers
 within the stated deadline per file. The computation is replaced by a stub that records what it
 was given, so an accepted journal costs nothing more.
@@ -17,11 +17,11 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-import elastica_nlp.reproduce as rp
-from elastica_nlp.datafile import DataFileError
-from elastica_nlp.io import clean
-from elastica_nlp.reproduce import ReproduceSettings, _jobs, _run_job, reproduce
-from elastica_nlp.reproduce_journal import JOURNAL, JobJournal
+import elastica_nlp.paper.reproduce as rp
+from elastica_nlp.files.datafile import DataFileError
+from elastica_nlp.files.io import clean
+from elastica_nlp.paper.journal import JOURNAL, JobJournal
+from elastica_nlp.paper.reproduce import ReproduceSettings, _jobs, _run_job, reproduce
 
 QUICK = ReproduceSettings.quick()
 #: a few of the --quick run's short jobs: a Section 6 insertion (a path), a Figs 9-11 case (a dict)

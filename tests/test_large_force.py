@@ -2,7 +2,7 @@
 under strong compression, and the no-ceiling criterion for clamp B (issue 7, item 1).
 
 References: closed forms (the clamp's position, the mid-radius gap, the taut-string limit of
-:mod:`elastica_nlp.clamp_limit`), the friction law at B, and paths computed independently under
+:mod:`elastica_nlp.stepping.clamp_limit`), the friction law at B, and paths computed independently under
 displacement control.
 """
 
@@ -24,8 +24,8 @@ from elastica_nlp import (
     sinusoid,
     solve_equilibrium,
 )
-from elastica_nlp.clamp_limit import tension_limit
-from elastica_nlp.loading import clamp_ratio
+from elastica_nlp.stepping.clamp_limit import tension_limit
+from elastica_nlp.stepping.loading import clamp_ratio
 
 TOL = 1e-6  # SolverOptions.verify_tol
 
@@ -264,7 +264,7 @@ def test_refinement_order_and_the_grids_a_resume_accepts():
     """4 x the nodes, then 4 x the substeps, then the nodes up to MAX_NODES; a resume accepts
     exactly the grids on that ladder."""
     from elastica_nlp import Discretisation
-    from elastica_nlp.inputs import MAX_NODES
+    from elastica_nlp.model.inputs import MAX_NODES
 
     st = Stepper(CircularChannel.from_degrees(150.0, 0.8), Friction(0.5, 1.0), control="force")
     ladder = []
@@ -296,7 +296,7 @@ def test_pull_beyond_the_old_grid_reach_is_decided():
 
 
 def test_a_rod_behind_a_clamp_is_not_verified():
-    from elastica_nlp.verify import Shape, _behind_clamps
+    from elastica_nlp.mechanics.verify import Shape, _behind_clamps
 
     ch = CircularChannel.from_degrees(133.5, 0.53)
     s = np.linspace(0.0, ch.s_b0, 201)

@@ -1,6 +1,6 @@
 """Cross-check of the CasADi/Ipopt NLP against the independent shooting baseline.
 
-:mod:`elastica_nlp.shooting` solves the same equilibrium (Liu & Chen 2012, Section 3) by the
+:mod:`elastica_nlp.mechanics.shooting` solves the same equilibrium (Liu & Chen 2012, Section 3) by the
 paper's own method, DOP853 at rtol 1e-12 and scipy Newton, sharing nothing with the NLP but the
 input classes. Every state here is first reached by the NLP through continuation (the path
 drivers or the stepper), then re-solved by shooting with the same contact, wall, wall and clamp
@@ -40,7 +40,7 @@ from elastica_nlp import (
     StepperState,
     solve_equilibrium,
 )
-from elastica_nlp.shooting import VALUE_KEYS
+from elastica_nlp.mechanics.shooting import VALUE_KEYS
 
 FINE = Discretisation(nodes=64, substeps=4)
 TOL = 1e-6

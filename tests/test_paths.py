@@ -21,7 +21,7 @@ from elastica_nlp import (
     max_insertion,
     sinusoid,
 )
-from elastica_nlp.verify import reintegrate
+from elastica_nlp.mechanics.verify import reintegrate
 
 PSI150 = CircularChannel.from_degrees(150.0, 0.8)
 
@@ -149,7 +149,7 @@ def test_events_located_to_1e8(cycles):
     for e in p.events[:4]:
         i = next(j for j, r in enumerate(res) if r is e.result)
         before = res[i - 1]
-        from elastica_nlp.stepper import StepperState
+        from elastica_nlp.stepping.stepper import StepperState
 
         cur = StepperState(before)
         name = {

@@ -14,7 +14,7 @@ import struct
 
 import pytest
 
-from elastica_nlp.cli import main
+from elastica_nlp.cli.app import main
 
 
 class _Payload:

@@ -12,8 +12,8 @@ import sys
 import pytest
 
 from elastica_nlp import CircularChannel, Friction, load_unload
-from elastica_nlp.progress import Progress, as_progress, progress_bar, resolve_mode
-from elastica_nlp.sweep import sweep
+from elastica_nlp.runtime.progress import Progress, as_progress, progress_bar, resolve_mode
+from elastica_nlp.studies.sweep import sweep
 
 
 class Terminal(io.StringIO):

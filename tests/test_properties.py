@@ -33,8 +33,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from elastica_nlp import CircularChannel, Friction, StepperError, max_insertion, sinusoid
-from elastica_nlp.clamp_limit import tension_limit
-from elastica_nlp.loading import clamp_ratio
+from elastica_nlp.stepping.clamp_limit import tension_limit
+from elastica_nlp.stepping.loading import clamp_ratio
 
 settings.register_profile(
     "ci", max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]

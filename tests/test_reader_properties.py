@@ -32,24 +32,24 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import elastica_nlp.cli as cli
-import elastica_nlp.cli_calibrate as cli_calibrate
-import elastica_nlp.cli_sweep as cli_sweep
-import elastica_nlp.commands as commands
-from elastica_nlp.cases_file import read_cases, source_of
+import elastica_nlp.cli.app as cli
+import elastica_nlp.cli.calibrate as cli_calibrate
+import elastica_nlp.cli.commands as commands
+import elastica_nlp.cli.sweep as cli_sweep
 from elastica_nlp.channels import Channel, ChannelError, load_channel
 from elastica_nlp.channels.curves import CentrelineChannel
 from elastica_nlp.channels.fields import MAX_ROWS
-from elastica_nlp.config import CONFIG_KEYS, load_config
-from elastica_nlp.datafile import DataFileError
-from elastica_nlp.measurements import (
+from elastica_nlp.cli.config import CONFIG_KEYS, load_config
+from elastica_nlp.files.datafile import DataFileError
+from elastica_nlp.studies.cases_file import read_cases, source_of
+from elastica_nlp.studies.measurements import (
     COLUMNS,
     MAX_MAGNITUDE,
     Measurements,
     MeasurementsError,
     read_measurements,
 )
-from elastica_nlp.sweep import CASE_KEYS, normalise_cases
+from elastica_nlp.studies.sweep import CASE_KEYS, normalise_cases
 
 #: the bound on one example [s]: reading the file, building a channel that parses (an elliptic one
 #: takes 0.1 s, a centreline arc 0.4 s) and, on the command line, parsing the options

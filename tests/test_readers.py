@@ -11,16 +11,21 @@ import re
 import numpy as np
 import pytest
 
-import elastica_nlp.cli as cli
-import elastica_nlp.cli_calibrate as cli_calibrate
-import elastica_nlp.cli_sweep as cli_sweep
-import elastica_nlp.commands as commands
+import elastica_nlp.cli.app as cli
+import elastica_nlp.cli.calibrate as cli_calibrate
+import elastica_nlp.cli.commands as commands
+import elastica_nlp.cli.sweep as cli_sweep
 from elastica_nlp.channels import CentrelineChannel, ChannelError, load_channel
-from elastica_nlp.cli import main
-from elastica_nlp.config import load_config
-from elastica_nlp.datafile import DataFileError
-from elastica_nlp.inputs import Discretisation, Friction
-from elastica_nlp.measurements import MAX_MAGNITUDE, Measurements, MeasurementsError, read_measurements
+from elastica_nlp.cli.app import main
+from elastica_nlp.cli.config import load_config
+from elastica_nlp.files.datafile import DataFileError
+from elastica_nlp.model.inputs import Discretisation, Friction
+from elastica_nlp.studies.measurements import (
+    MAX_MAGNITUDE,
+    Measurements,
+    MeasurementsError,
+    read_measurements,
+)
 
 POINTS = "[[0.0, 0.0], [0.2, 0.02], [0.4, 0.06], [0.6, 0.12], [0.8, 0.2], [1.0, 0.3]]"
 POINTS_CELL_TABLE = POINTS.replace("0.06]", "{x = 1}]")
@@ -310,7 +315,7 @@ def test_keys_in_channel_messages_stay_on_one_line(tmp_path, text):
 
 
 def test_keys_in_case_messages_stay_on_one_line():
-    from elastica_nlp.sweep import normalise_cases
+    from elastica_nlp.studies.sweep import normalise_cases
 
     with pytest.raises(ValueError, match=r"unknown key\(s\) 'x\\u2028y'") as exc:
         normalise_cases([{"x\u2028y": 1}], "cycle")

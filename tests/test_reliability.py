@@ -9,12 +9,12 @@ import os
 import pytest
 
 from elastica_nlp import CircularChannel, Friction, Stepper, StepperError, max_insertion
-from elastica_nlp.cli import main
-from elastica_nlp.config import load_config
-from elastica_nlp.datafile import DataFileError
-from elastica_nlp.io import atomic_write_text, write_csv, write_json
-from elastica_nlp.paths import displacement_history
-from elastica_nlp.sweep import grid_cases, sweep_max_insertion
+from elastica_nlp.cli.app import main
+from elastica_nlp.cli.config import load_config
+from elastica_nlp.drivers.paths import displacement_history
+from elastica_nlp.files.datafile import DataFileError
+from elastica_nlp.files.io import atomic_write_text, write_csv, write_json
+from elastica_nlp.studies.sweep import grid_cases, sweep_max_insertion
 
 PSI150 = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)

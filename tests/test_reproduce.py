@@ -2,7 +2,7 @@
 run, the report's verdicts, serial = parallel bit for bit, and the checks failing on wrong data.
 
 The paper's values (Liu & Chen 2012, Sections 4 and 6) are printed to three decimals; the rows
-check them to half a unit of the last digit (elastica_nlp.paper.PRINTED). The quick run differs
+check them to half a unit of the last digit (elastica_nlp.paper.values.PRINTED). The quick run differs
 from the default only in resolution (transitions are located exactly), so its verdicts are the
 default run's.
 """
@@ -18,11 +18,11 @@ import re
 
 import pytest
 
-from elastica_nlp.cli import main
-from elastica_nlp.paper import Row
-from elastica_nlp.parameter_study import curve_key
-from elastica_nlp.reproduce import FIGURE_FILES, ReproduceRun, ReproduceSettings, reproduce
-from elastica_nlp.section6 import study_rows
+from elastica_nlp.cli.app import main
+from elastica_nlp.paper.parameter_study import curve_key
+from elastica_nlp.paper.reproduce import FIGURE_FILES, ReproduceRun, ReproduceSettings, reproduce
+from elastica_nlp.paper.section6 import study_rows
+from elastica_nlp.paper.values import Row
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -105,11 +105,11 @@ def test_settings_command_line() -> None:
     assert ReproduceSettings.quick().command() == "elastica-nlp reproduce --quick"
     assert ReproduceSettings.quick(points=5).command() == "elastica-nlp reproduce --quick --points 5"
     assert ReproduceSettings(mu_max=2.0, nodes=64).command() == "elastica-nlp reproduce --mu-max 2 --nodes 64"
-    assert ReproduceSettings(onset_tol=1e-6).command().startswith("elastica_nlp.reproduce.reproduce(")
+    assert ReproduceSettings(onset_tol=1e-6).command().startswith("elastica_nlp.paper.reproduce.reproduce(")
 
 
 def _no_computation(monkeypatch):
-    import elastica_nlp.cli_reproduce as cr
+    import elastica_nlp.cli.reproduce as cr
 
     def boom(*a, **k):
         raise AssertionError("the computation started")
@@ -143,7 +143,7 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys, monkeypatch) -> None:
 
 def _fake_reproduce(monkeypatch, rows: list[Row], seen: dict | None = None) -> None:
     """Replace the computation by a run with these rows, reporting one job on ``progress``."""
-    import elastica_nlp.cli_reproduce as cr
+    import elastica_nlp.cli.reproduce as cr
 
     def fake(out, *, settings, workers, progress, resume=False):
         if seen is not None:
@@ -196,7 +196,7 @@ def _fail() -> None:
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_job_results_by_key_and_a_failing_job_stops_the_run(workers) -> None:
-    from elastica_nlp.reproduce import _compute, _Job
+    from elastica_nlp.paper.reproduce import _compute, _Job
 
     jobs = [_Job(("sq", i), _square, {"x": float(i)}, float(i), f"square {i}") for i in range(5)]
     results, seconds = _compute(jobs, workers, None)
@@ -376,7 +376,7 @@ def test_stopped_reproduce_keeps_its_jobs_and_resumes_to_the_same_files(quick_ru
 
     from processes import children, cli, open_files, stop_run
 
-    from elastica_nlp.reproduce import JOURNAL
+    from elastica_nlp.paper.reproduce import JOURNAL
 
     _, want, _ = quick_run
     out = tmp_path / "stopped_and_resumed"
@@ -453,7 +453,7 @@ def test_a_second_run_into_the_folder_is_refused_at_once(tmp_path) -> None:
 
     from processes import cli
 
-    from elastica_nlp.folder_lock import folder_lock
+    from elastica_nlp.files.folder_lock import folder_lock
 
     (tmp_path / "notes.txt").write_text("kept\n")
     with folder_lock(tmp_path):

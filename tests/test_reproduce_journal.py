@@ -8,7 +8,7 @@ The jobs used are the two Section 6 maximal insertions, three Figs 9-11 cases, t
 with mu_l = 0, the threshold-amplitude bisection and the ● and ■ of psi = 150 deg, eta = 0.8,
 mu_l = 0.5 of ``ReproduceSettings.quick()`` (about 6 s together): a job of every kind but the
 sinusoids (the same path records as the cycles). The states of their paths are verified again
-when read (elastica_nlp.state).
+when read (elastica_nlp.mechanics.state).
 """
 
 from __future__ import annotations
@@ -21,13 +21,22 @@ import time
 import pytest
 from processes import alive, open_files
 
-from elastica_nlp.datafile import DataFileError
-from elastica_nlp.folder_lock import folder_lock
-from elastica_nlp.interrupt import deferred_interrupts
-from elastica_nlp.io import clean
-from elastica_nlp.paths import Path
-from elastica_nlp.reproduce import ReproduceSettings, WorkerDied, _compute, _Job, _jobs, _run_job, reproduce
-from elastica_nlp.reproduce_journal import JOURNAL, OLD_JOURNAL, JobJournal, JournalError, _digest
+from elastica_nlp.drivers.paths import Path
+from elastica_nlp.drivers.records import path_from_record, path_to_record
+from elastica_nlp.files.datafile import DataFileError
+from elastica_nlp.files.folder_lock import folder_lock
+from elastica_nlp.files.io import clean
+from elastica_nlp.paper.journal import JOURNAL, OLD_JOURNAL, JobJournal, JournalError, _digest
+from elastica_nlp.paper.reproduce import (
+    ReproduceSettings,
+    WorkerDied,
+    _compute,
+    _Job,
+    _jobs,
+    _run_job,
+    reproduce,
+)
+from elastica_nlp.runtime.interrupt import deferred_interrupts
 
 QUICK = ReproduceSettings.quick()
 JOBS = _jobs(QUICK)
@@ -279,14 +288,14 @@ def test_a_path_record_keeps_repeated_equilibria_and_checks_its_indices(journal)
     cycle = journal[1][("cycle", "pull", 0.0)]
     r = cycle.results
     twice = Path(cycle.channel, cycle.friction, cycle.control, [*r, r[-1]], cycle.events, kind="x")
-    rec = twice.to_record()
+    rec = path_to_record(twice)
     assert rec["results"][-1] == len(r) - 1  # a repeat, by index
-    back = Path.from_record(json.loads(json.dumps(rec)))
+    back = path_from_record(json.loads(json.dumps(rec)))
     assert back.results[-1] is back.results[-2]
     assert json.dumps(clean(back.rows())) == json.dumps(clean(twice.rows()))
     rec["events"][0]["result"] = len(r) + 5
     with pytest.raises(ValueError, match="path event 0 result must be an index"):
-        Path.from_record(rec)
+        path_from_record(rec)
 
 
 # -- the process pool ----------------------------------------------------------------------------------
@@ -366,7 +375,7 @@ def test_workers_hold_neither_the_journal_nor_the_folder(tmp_path) -> None:
 
 
 def test_sigterm_stops_like_a_deferred_ctrl_c() -> None:
-    from elastica_nlp.interrupt import check_interrupt, terminate_as_interrupt, terminated
+    from elastica_nlp.runtime.interrupt import check_interrupt, terminate_as_interrupt, terminated
 
     reached = []
     with pytest.raises(KeyboardInterrupt), deferred_interrupts(), terminate_as_interrupt():

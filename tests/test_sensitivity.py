@@ -1,4 +1,4 @@
-"""Sensitivities against central finite differences of re-solved paths (elastica_nlp.sensitivity).
+"""Sensitivities against central finite differences of re-solved paths (elastica_nlp.studies.sensitivity).
 
 Tolerance. Central differences with h = 1e-4 carry a truncation error h^2 |f'''| / 6 ~ 1e-9 |f'''| and
 a round-off error of about delta / h, where delta is the accuracy of one re-solved answer: Newton to
@@ -25,7 +25,7 @@ from elastica_nlp import (
     sinusoid_input,
 )
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.sensitivity import (
+from elastica_nlp.studies.sensitivity import (
     SensitivityError,
     available_parameters,
     max_insertion_sensitivities,

@@ -1,4 +1,4 @@
-"""Closed-form checks of the independent shooting baseline (:mod:`elastica_nlp.shooting`).
+"""Closed-form checks of the independent shooting baseline (:mod:`elastica_nlp.mechanics.shooting`).
 
 All cases use the paper's channel psi = 150 deg, eta = 0.8 and mu_B = 1 (Liu & Chen 2012, §4).
 Starting guesses are rounded to about three digits from a continuation run (first outer-wall
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from elastica_nlp.channels import CircularChannel
-from elastica_nlp.inputs import Friction, Wall
-from elastica_nlp.shooting import VALUE_KEYS, WALL_KEYS, rod_state, shoot
+from elastica_nlp.mechanics.shooting import VALUE_KEYS, WALL_KEYS, rod_state, shoot
+from elastica_nlp.model.inputs import Friction, Wall
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 H = 0.5 * CH.psi

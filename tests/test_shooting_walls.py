@@ -1,4 +1,4 @@
-"""The shooting baseline on general walls (:mod:`elastica_nlp.shooting`, issue 8 item 3).
+"""The shooting baseline on general walls (:mod:`elastica_nlp.mechanics.shooting`, issue 8 item 3).
 
 Two kinds of reference, both independent of the general-wall code path:
 
@@ -30,8 +30,8 @@ import pytest
 from scipy.integrate import quad
 
 from elastica_nlp.channels import CentrelineChannel, Channel, CircularChannel, EllipticChannel
-from elastica_nlp.inputs import Friction, Wall
-from elastica_nlp.shooting import VALUE_KEYS, line_contact_profile, rod_state, shoot
+from elastica_nlp.mechanics.shooting import VALUE_KEYS, line_contact_profile, rod_state, shoot
+from elastica_nlp.model.inputs import Friction, Wall
 
 PSI_DEG, ETA = 150.0, 0.8
 CIRCLE = CircularChannel.from_degrees(PSI_DEG, ETA)

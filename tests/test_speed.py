@@ -22,8 +22,8 @@ from elastica_nlp import (
     solve_equilibrium,
 )
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.compiled import interval_function
-from elastica_nlp.nlp import get_problem, make_interval
+from elastica_nlp.mechanics.compiled import interval_function
+from elastica_nlp.mechanics.nlp import get_problem, make_interval
 
 PSI150 = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)
@@ -120,7 +120,7 @@ def test_paper_values_and_transitions_unchanged(direction: str, mu_l: float) -> 
 def test_unverified_newton_root_is_not_used(monkeypatch) -> None:
     """A rootfinder that returns garbage (here: a perturbed root, reported as converged) is caught by
     the independent verification and Ipopt gives the answer instead."""
-    from elastica_nlp import newton as newton_mod
+    from elastica_nlp.mechanics import newton as newton_mod
 
     good = solve_equilibrium(PSI150, FR, pattern=Pattern.free(), control="force", value=0.1, options=IPOPT)
     real = newton_mod.SquareSystem.solve
@@ -137,7 +137,7 @@ def test_unverified_newton_root_is_not_used(monkeypatch) -> None:
 
 
 def test_failed_newton_falls_back_to_ipopt(monkeypatch) -> None:
-    from elastica_nlp import newton as newton_mod
+    from elastica_nlp.mechanics import newton as newton_mod
 
     real = newton_mod.SquareSystem.solve
     monkeypatch.setattr(

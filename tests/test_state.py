@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from elastica_nlp import CircularChannel, Discretisation, Friction, Stepper, __version__
-from elastica_nlp.state import STATE_FORMAT
+from elastica_nlp.mechanics.state import STATE_FORMAT
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
 FR = Friction(0.5, 1.0)
@@ -117,10 +117,10 @@ def test_resume_refuses_a_damaged_state(saved, path, value, match):
 def test_resume_refuses_a_state_that_is_no_equilibrium(saved):
     """A changed value is not the one the solution vector gives; a changed solution vector with its
     values computed again from it still fails the independent re-verification."""
-    from elastica_nlp.equilibrium import Reference
-    from elastica_nlp.nlp import get_problem
-    from elastica_nlp.patterns import Pattern
-    from elastica_nlp.state import derived_values
+    from elastica_nlp.mechanics.equilibrium import Reference
+    from elastica_nlp.mechanics.nlp import get_problem
+    from elastica_nlp.mechanics.patterns import Pattern
+    from elastica_nlp.mechanics.state import derived_values
 
     d = copy.deepcopy(saved)
     d["values"]["M_A"] += 1e-3

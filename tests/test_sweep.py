@@ -19,8 +19,9 @@ import sys
 import pytest
 from processes import cli, lines_in, run_and_stop
 
-from elastica_nlp.cli import main
-from elastica_nlp.sweep import (
+from elastica_nlp.cli.app import main
+from elastica_nlp.model.units import PAPER_BENCH
+from elastica_nlp.studies.sweep import (
     SweepRun,
     columns,
     grid_cases,
@@ -29,8 +30,7 @@ from elastica_nlp.sweep import (
     sweep_info,
     zip_cases,
 )
-from elastica_nlp.sweep_file import SweepFile, read_sweep
-from elastica_nlp.units import PAPER_BENCH
+from elastica_nlp.studies.sweep_file import SweepFile, read_sweep
 
 #: Fig. 9's quoted cases and the paper's own (mu_l = 0.5, eta = 0.8): slips at once, point, line
 FIG9 = [
@@ -278,8 +278,8 @@ def test_two_sweeps_cannot_write_one_folder(tmp_path):
 #: a second process opening the sweep file above (exit status 3: refused)
 SECOND_SWEEP_FILE = """
 import sys
-from elastica_nlp.folder_lock import FolderInUseError
-from elastica_nlp.sweep_file import SweepFile
+from elastica_nlp.files.folder_lock import FolderInUseError
+from elastica_nlp.studies.sweep_file import SweepFile
 try:
     SweepFile(sys.argv[1], {}, [{"a": 1}], resume=True)
 except FolderInUseError as exc:

@@ -1,6 +1,6 @@
 """Sensitivities in sweeps (issue 10, item 4): SweepRun(sensitivities=...), the derivative columns.
 
-References: the direct calls of elastica_nlp.sensitivity on the same case (a row must hold their
+References: the direct calls of elastica_nlp.studies.sensitivity on the same case (a row must hold their
 values exactly: the worker runs the same code on the same path), a serial run (a process pool must
 give its rows bit for bit), the maximal insertion's own derivatives for a cycle's loading (the same
 located slip of B, reached on another force grid), and the physics of the paper's push case
@@ -15,20 +15,20 @@ import json
 
 import pytest
 
-import elastica_nlp.sweep as sweep_module
+import elastica_nlp.studies.sweep as sweep_module
 from elastica_nlp import CircularChannel, Friction, load_unload, max_insertion, sinusoid
 from elastica_nlp.channels import EllipticChannel
-from elastica_nlp.cli import main
-from elastica_nlp.sensitivity import (
+from elastica_nlp.cli.app import main
+from elastica_nlp.model.units import PAPER_BENCH
+from elastica_nlp.studies.sensitivity import (
     DEFAULT_PARAMETERS,
     SensitivityError,
     load_unload_sensitivities,
     max_insertion_sensitivities,
     sinusoid_sensitivities,
 )
-from elastica_nlp.sweep import SweepRun, columns, sweep
-from elastica_nlp.sweep_file import read_sweep
-from elastica_nlp.units import PAPER_BENCH
+from elastica_nlp.studies.sweep import SweepRun, columns, sweep
+from elastica_nlp.studies.sweep_file import read_sweep
 
 PAPER = {"psi_deg": 150.0, "eta": 0.8, "mu_wall": 0.5, "mu_clamp": 1.0}
 #: the paper's push and pull cases, a slip at once (Section 6: psi = 120 deg, mu_B = 0.3), an ellipse

@@ -1,4 +1,4 @@
-"""Tests of elastica_nlp.units against hand-computed values of the paper's bench (Section 5)."""
+"""Tests of elastica_nlp.model.units against hand-computed values of the paper's bench (Section 5)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from elastica_nlp.inputs import CircularChannel
-from elastica_nlp.units import PAPER_BENCH, PhysicalSetup
+from elastica_nlp.model.inputs import CircularChannel
+from elastica_nlp.model.units import PAPER_BENCH, PhysicalSetup
 
 # Section 5: r_i = 8 cm, r_o = 10 cm, E = 205 GPa, strip 46 mm x 0.1 mm.
 BENCH_EI = 205e9 * 0.046 * (1e-4) ** 3 / 12  # N·m²

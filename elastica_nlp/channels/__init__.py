@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 
-from ..datafile import DataFileError, read_toml
+from ..files.datafile import DataFileError, read_toml
 from .base import Channel, ChannelError, ClampPose, channel_from_dict
 from .circular import CircularChannel
 from .curves import CentrelineChannel, CurveChannel, EllipticChannel, ParametricChannel
@@ -49,7 +49,7 @@ def load_channel(path: str | os.PathLike) -> Channel:
     """Read a channel from a TOML file (``kind`` = circular, elliptic or centreline; docs/guide.md,
     "Channels").
 
-    The file is data (:mod:`elastica_nlp.datafile`): at most :data:`MAX_CHANNEL_FILE_BYTES`, strict
+    The file is data (:mod:`elastica_nlp.files.datafile`): at most :data:`MAX_CHANNEL_FILE_BYTES`, strict
     TOML (integers of at most 20 digits, nesting at most 32 deep), its values checked for their
     types and shapes (:mod:`elastica_nlp.channels.fields`) before the channel is built.
 

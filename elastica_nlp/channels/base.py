@@ -376,7 +376,7 @@ class Channel(ABC):
         """Write :meth:`to_dict` as a TOML file (atomically)."""
         import tomli_w
 
-        from ..io import atomic_write_text
+        from ..files.io import atomic_write_text
 
         atomic_write_text(path, tomli_w.dumps(self.to_dict()))
 

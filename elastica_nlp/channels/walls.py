@@ -130,7 +130,7 @@ class WallCurve(ABC):
         """The wall on ``n`` parameter values spanning its range."""
         return self.geometry(np.linspace(*self.u_range_for(p), n), p)
 
-    # -- a line contact on this wall (used by elastica_nlp.patterns.LineContact) ------------------
+    # -- a line contact on this wall (used by elastica_nlp.mechanics.patterns.LineContact) ------------------
     @abstractmethod
     def line_unknowns(self, b) -> dict:
         """Add the unknowns that describe the contact segment C-D to the NLP builder ``b``."""

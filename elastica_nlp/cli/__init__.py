@@ -1,0 +1,5 @@
+"""The command line `elastica-nlp`."""
+
+from .app import main
+
+__all__ = ["main"]

@@ -1,0 +1,1 @@
+"""Input histories (load-unload cycles, maximal insertion, sinusoids) and reading their paths."""

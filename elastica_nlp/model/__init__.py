@@ -1,0 +1,1 @@
+"""What a problem is made of: validated inputs (friction, grid, options) and physical units."""

@@ -1,0 +1,1 @@
+"""Figures: the paper's plots and the rod in its channel."""

@@ -1,0 +1,1 @@
+"""The running process: Ctrl-C held between steps, progress reports."""

@@ -1,0 +1,1 @@
+"""Studies over many paths: sweeps, sensitivities, measured histories and calibration."""
