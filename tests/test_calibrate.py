@@ -22,12 +22,12 @@ from elastica_nlp import (
     Measurements,
     MeasurementsError,
     NonIdentifiableWarning,
+    calibrate,
     read_measurements,
     sinusoid_input,
 )
 from elastica_nlp.cli.app import main
 from elastica_nlp.drivers.paths import sinusoid_samples
-from elastica_nlp.studies import calibrate
 from elastica_nlp.studies.calibrate import model_history, synthetic_measurements
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
