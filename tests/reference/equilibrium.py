@@ -15,6 +15,11 @@ from .vessel import Vessel
 
 __all__ = ["Region", "Contact", "FreePiece", "Equilibrium", "side_name"]
 
+#: a gap minimum within NEAR_END piece lengths of an end touching that wall, and below GAP_FLOOR
+#: [r_o] in size, is that end's own touch (see ``Equilibrium._piece_minima``)
+NEAR_END = 0.05
+GAP_FLOOR = 1e-10
+
 
 def side_name(side: int) -> str:
     """'left' or 'right' (on the paper's circle: outer and inner)."""
@@ -362,7 +367,16 @@ class Equilibrium:
                 if done.all():
                     break
             gv = ch.coords(p.point_at(sc))[:, 2 + col]
-            out += [(side, float(a), float(b)) for a, b in zip(sc, gv, strict=True)]
+            # next to an end that touches this wall the gap rises from 0 like (margin/2) x^2 or,
+            # at a line end, R x^3/6: there round-off makes "minima" at the 1e-13 floor. Those
+            # are the end's own touch, watched by its margin and R, not a new contact.
+            near = np.zeros(sc.size, bool)
+            if touch_start == side:
+                near |= sc - p.s0 < NEAR_END * p.length
+            if touch_end == side:
+                near |= p.end - sc < NEAR_END * p.length
+            keep = ~(near & (np.abs(gv) < GAP_FLOOR))
+            out += [(side, float(a), float(b)) for a, b in zip(sc[keep], gv[keep], strict=True)]
         return out
 
     def min_free_gap(self) -> tuple[float, int, int, float]:

@@ -19,10 +19,11 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from ._blas import one_blas_thread
-from .equilibrium import Equilibrium
+from .equilibrium import Equilibrium, side_name
 from .refine import SolveError
 from .solve import DEFAULT_N, continue_to, solve, switch, vector
 from .transitions import EventKind, Indicator, indicators, violated
+from .uniform import solve_uniform
 from .vessel import Vessel
 
 __all__ = ["Event", "Path", "follow", "events", "DlMax", "dl_max"]
@@ -136,11 +137,18 @@ class _Branch:
             return near
         try:
             eq = continue_to(near, dl)
+            if not _continuous(near, eq):
+                raise SolveError("jumped to another KKT point")
         except SolveError:
             # walk there in smaller steps (a singular point of the set may lie in between)
             eq = near
             for d in np.linspace(near.dl, dl, 9)[1:]:
-                eq = continue_to(eq, float(d))
+                e = continue_to(eq, float(d))
+                if not _continuous(eq, e):
+                    raise SolveError(
+                        f"no continuous solution of {eq.pattern()!r} at Delta_l = {d!r}"
+                    ) from None
+                eq = e
         self.known.append(eq)
         return eq
 
@@ -232,9 +240,12 @@ def follow(
             pred = vector(eq) + (vector(eq) - vector(prev)) * (dl1 - eq.dl) / (eq.dl - prev.dl)
         try:
             eq1 = continue_to(eq, dl1, pred)
+            if not _continuous(eq, eq1, pred):
+                raise SolveError("jumped to another KKT point")
         except SolveError:
             h /= 2
             if h < 1e-10:
+                found.append(_branch_end(eq, direction))
                 stopped = f"no solution of {eq.pattern()!r} beyond Delta_l = {eq.dl!r}"
                 break
             continue
@@ -250,12 +261,18 @@ def follow(
             _clamp_events(branch, eq, branch.at(dl_star) if nxt is not None else at, pending, found)
             _fold_events(samples, at, found)
             s = at.contacts[ind.index].s_from if nxt is not None else indicators(at)[ind][1]
-            if nxt is not None:
-                new, note = continue_to(nxt, dl_star + direction * SWITCH_OFFSET), ""
-                if violated(new, tol=1e-9):
+            try:
+                if nxt is not None:
+                    new, note = continue_to(nxt, dl_star + direction * SWITCH_OFFSET), ""
+                    if violated(new, tol=1e-9):
+                        new, note = _next_set(at, ind, s, dl_star + direction * SWITCH_OFFSET, n)
+                else:
                     new, note = _next_set(at, ind, s, dl_star + direction * SWITCH_OFFSET, n)
-            else:
-                new, note = _next_set(at, ind, s, dl_star + direction * SWITCH_OFFSET, n)
+            except SolveError as exc:
+                found.append(Event(ind.kind, dl_star, eq.pattern(), "?", s, ind.side, at, note=str(exc)))
+                samples.append(at)
+                stopped = f"no contact set found after the {ind.kind.value} at Delta_l = {dl_star!r}"
+                break
             also = [o.describe() for d2, o, _, _ in located[1:] if abs(d2 - dl_star) < 1e-9]
             if also:
                 note = "; ".join([note] * bool(note) + [f"together with {a}" for a in also])
@@ -273,6 +290,46 @@ def follow(
         samples.append(eq)
         h = _next_step(ind0, ind1, abs(eq1.dl - samples[-2].dl), step)
     return Path(vessel, tuple(samples), tuple(found), stopped)
+
+
+#: largest change of the primal unknowns (theta [rad], lengths and wall parameters [r_o]) in one
+#: step without a secant predictor; with one, the corrector must stay below a quarter of the
+#: predicted change
+JUMP = 0.05
+
+
+def _continuous(e0: Equilibrium, e1: Equilibrium, pred: np.ndarray | None = None) -> bool:
+    """Whether e1 continues e0's branch (Newton can converge to another KKT point of the set)."""
+    x0, x1 = e0.state[1], e1.state[1]
+    if pred is None:
+        return float(np.abs(x1 - x0).max()) <= JUMP
+    xp = pred[: x0.size]
+    return float(np.abs(x1 - xp).max()) <= 0.25 * float(np.abs(xp - x0).max()) + 1e-9
+
+
+def _branch_end(eq: Equilibrium, direction: float) -> Event:
+    """The contact set has no solution beyond eq (steps of 1e-10 fail): a fold in Delta_l.
+
+    Reported with the smallest singular value of the KKT matrix there (-> 0 at a fold) and the
+    contact set that stage 1 finds a little beyond; where the rod lands is not followed.
+    """
+    pr, x, lam = eq.state
+    _, jac = pr._kkt(np.r_[x, lam], eq.length)
+    smin = float(np.linalg.svd(np.asarray(jac), compute_uv=False)[-1])
+    beyond = eq.dl + direction * 1e-4
+    try:
+        us = solve_uniform(eq.vessel, beyond, n=800)
+        landed = (
+            ", ".join(f"{side_name(p.side)} {'line' if p.line else 'point'}" for p in us.placements())
+            or "free"
+        )
+    except SolveError as exc:
+        landed = f"stage 1 failed ({exc})"
+    note = (
+        f"smallest singular value of the KKT matrix {smin:.2e}; stage 1 at Delta_l = {beyond:.6g} "
+        f"finds: {landed}"
+    )
+    return Event(EventKind.END, eq.dl, eq.pattern(), "?", math.nan, 0, eq, note=note)
 
 
 def _next_step(ind0: dict, ind1: dict, h: float, step: float) -> float:
@@ -344,8 +401,16 @@ def _next_set(at: Equilibrium, ind: Indicator, s: float, dl: float, n: int) -> t
     new = _best_switch(at, ind, s, dl)
     if new is not None:
         return new, ""
-    new = solve(at.vessel, dl + (dl - at.dl) * 1e3, n=n)
-    return new, "contact set after the event found by stage 1"
+    errors = []
+    for factor in (1e2, 1e3, 1e4):
+        d = at.dl + (dl - at.dl) * factor
+        try:
+            return solve(
+                at.vessel, d, n=n
+            ), f"contact set after the event found by stage 1 at Delta_l = {d:.9g}"
+        except SolveError as exc:
+            errors.append(str(exc))
+    raise SolveError("; ".join(errors))
 
 
 def _clamp_events(branch: _Branch, e0: Equilibrium, e1: Equilibrium, pending: list, found: list) -> None:

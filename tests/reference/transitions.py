@@ -18,7 +18,8 @@ line load vanishes            the smallest distributed load q on a line     the 
 
 Clamp B's slip (mu_B |Q_B| - |P_B|), a fold of the force-controlled path (dF_A/dDelta_l = 0) and
 a loss of stability (the second variation's smallest eigenvalue) are located on the path too, but
-do not change the contact set.
+do not change the contact set; the end of a branch (no solution of the set beyond a Delta_l: a fold
+of the displacement-controlled path) stops it.
 """
 
 from __future__ import annotations
@@ -46,10 +47,11 @@ class EventKind(enum.Enum):
     CLAMP_SLIP = "clamp B slips"
     FOLD = "fold of the force-controlled path"
     STABILITY = "loss of stability"
+    END = "end of the branch"
 
     @property
     def changes_contacts(self) -> bool:
-        return self not in (EventKind.CLAMP_SLIP, EventKind.FOLD, EventKind.STABILITY)
+        return self not in (EventKind.CLAMP_SLIP, EventKind.FOLD, EventKind.STABILITY, EventKind.END)
 
 
 @dataclass(frozen=True)
