@@ -22,8 +22,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 SCHEMA = "elastica_nlp.reference_vessels/1"
 
 
@@ -96,17 +94,8 @@ def _checks(ref, path, uniform_n: int) -> list[dict]:
     for a, b in zip(marks[:-1], marks[1:], strict=True):
         mid = 0.5 * (a + b)
         eq = min(path.samples, key=lambda e: abs(e.dl - mid))
-        s = np.linspace(0.0, eq.length, 20001)
-        gaps = eq.gaps(s)
-        away = np.ones(s.size, bool)
-        for c in eq.contacts:
-            away &= (s < c.s_from - 0.02) | (s > c.s_to + 0.02)
-        row = {
-            "dl": eq.dl,
-            "pattern": eq.pattern(),
-            "min_gap": float(gaps.min()),
-            "min_gap_away_from_contacts": float(gaps[away].min()) if away.any() else math.nan,
-        }
+        lowest, away = eq.sampled_check(20001)
+        row = {"dl": eq.dl, "pattern": eq.pattern(), "min_gap": lowest, "min_gap_away_from_contacts": away}
         if uniform_n:
             us = ref.solve_uniform(eq.vessel, eq.dl, n=uniform_n)
             found = [(p.side, p.line) for p in us.placements()]
@@ -118,7 +107,7 @@ def _checks(ref, path, uniform_n: int) -> list[dict]:
                 or "free"
             )
             row["uniform_agrees"] = found == [(c.side, c.line) for c in eq.contacts]
-        row["ok"] = row["min_gap"] > -1e-12 and not (row["min_gap_away_from_contacts"] <= 1e-6)
+        row["ok"] = row["min_gap"] > -1e-12 and row["min_gap_away_from_contacts"] > 1e-6
         row["ok"] = row["ok"] and row.get("uniform_agrees", True)
         out.append(row)
     return out

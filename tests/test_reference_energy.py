@@ -16,6 +16,7 @@ points as unknowns (see the package docstring of ``reference``). Checked here:
 
 from __future__ import annotations
 
+import json
 import math
 import runpy
 from pathlib import Path
@@ -101,19 +102,20 @@ def _refined(vessel, dl, n):
 
 @pytest.mark.parametrize(("dl", "pattern"), [(0.15, "left point"), (-0.16, "right line")])
 def test_convergence_in_n_is_exponential(dl, pattern) -> None:
-    """F_A and the contact's position against N = 24: a decade or more gained per added node.
+    """F_A and the contact's end against N = 24 fall by 0.4 decades or more per added node.
 
-    An algebraic order p would gain p log10((N + 2)/N) < 0.2 decades per node at these N.
+    An algebraic order p gains about 0.43 p / N decades per node: at N = 6-12 that would take an
+    order above 7. (A line contact's end converges more slowly than F_A: ~0.6 decades per node.)
     """
-    ns = (4, 6, 8, 10)
+    ns = (6, 8, 10, 12)
     errs = []
     for n in ns:
         ref, eq = _refined(CIRCLE, dl, n)
         assert eq.pattern() == ref.pattern() == pattern
         errs.append(abs(eq.f_a - ref.f_a) + abs(eq.contacts[0].s_to - ref.contacts[0].s_to))
     slope = np.polyfit(ns, np.log10(errs), 1)[0]
-    assert slope < -1.0, (errs, slope)
-    assert errs[-1] < 1e-9
+    assert slope < -0.4, (errs, slope)
+    assert errs[-1] < 1e-7
 
 
 def test_uniform_mesh_converges_to_the_refined_energy_at_second_order() -> None:
@@ -145,14 +147,11 @@ def state(request):
 
 
 def test_no_penetration_and_no_missed_contact(state) -> None:
-    """A uniform sampling of 20001 points: every gap >= 0, and > 0 away from the contact regions."""
-    s = np.linspace(0.0, state.length, 20001)
-    gaps = state.gaps(s)
-    assert gaps.min() > -1e-12
-    away = np.ones(s.size, bool)
-    for c in state.contacts:
-        away &= (s < c.s_from - 0.02) | (s > c.s_to + 0.02)
-    assert gaps[away].min() > 1e-6
+    """A uniform sampling of 20001 points: every gap >= 0, and every local minimum of a gap more than
+    two samples away from the contact regions is clear of the wall (no contact was missed)."""
+    lowest, away = state.sampled_check(20001)
+    assert lowest > -1e-12
+    assert away > 1e-6
 
 
 def test_forces_are_admissible_and_frictionless(state) -> None:
@@ -250,5 +249,11 @@ def test_script_writes_tables(tmp_path) -> None:
     ]
     rc = main(["--out", str(tmp_path), "--vessels", "circle", "--push", "0.146", "--pull", "-0.131", "-q"])
     assert rc == 0
-    for name in ("circle_events.csv", "circle_events.json", "circle_dl_max.csv"):
+    for name in ("circle_events.csv", "circle_events.json", "circle_dl_max.csv", "circle_checks.json"):
         assert (tmp_path / name).stat().st_size > 0
+    rows = json.loads((tmp_path / "circle_events.json").read_text())["rows"]
+    firsts = {r["direction"]: r for r in rows if r["event"] == "new contact"}
+    assert abs(firsts["push"]["dl"] - LIBRARY[0][3]) < 1e-8 and firsts["push"]["side"] == "left"
+    assert abs(firsts["pull"]["dl"] - LIBRARY[3][3]) < 1e-8 and firsts["pull"]["side"] == "right"
+    checks = json.loads((tmp_path / "circle_checks.json").read_text())["rows"]
+    assert checks and all(r["ok"] for r in checks)

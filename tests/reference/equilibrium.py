@@ -174,6 +174,9 @@ class FreePiece:
     def point_at(self, s: np.ndarray) -> np.ndarray:
         """(x, y) at arc lengths s: the start plus a Gauss quadrature of (cos, sin) theta, shape (m, 2)."""
         s = np.atleast_1d(np.asarray(s, float))
+        if s.size > 1000:
+            # in blocks: the interpolation matrix has (n + 8)(n + 1) entries per point
+            return np.vstack([self.point_at(b) for b in np.array_split(s, -(-s.size // 1000))])
         xi, w = gauss(self.n + 8)
         half = (s - self.s0) / 2
         nodes = self.s0 + half[:, None] * (xi[None, :] + 1)
@@ -296,25 +299,20 @@ class Equilibrium:
         return a + 2 * np.pi * np.round((ref - a) / (2 * np.pi))
 
     def _wall_u(self, c: Contact, s: np.ndarray) -> np.ndarray:
-        """Wall parameter of the rod points s on a line contact (inverting the wall's arc length)."""
+        """Wall parameter of the rod points s on a line contact (Newton on the wall's arc length)."""
         ch = self.vessel.channel
         xi, w = gauss(32)
-
-        def arc(u1: float) -> float:
-            half = (u1 - c.u_from) / 2
-            return half * float(ch.wall(c.u_from + half * (xi + 1), c.side)[:, 7] @ w)
-
-        out = np.empty(s.size)
-        for i, si in enumerate(s):
-            target = si - c.s_from
-            u = c.u_from + target * (c.u_to - c.u_from) / max(c.s_to - c.s_from, 1e-300)
-            for _ in range(30):
-                du = (arc(u) - target) / ch.wall([u], c.side)[0, 7]
-                u -= du
-                if abs(du) < 1e-15:
-                    break
-            out[i] = u
-        return out
+        target = s - c.s_from
+        u = c.u_from + target * (c.u_to - c.u_from) / max(c.s_to - c.s_from, 1e-300)
+        for _ in range(30):
+            half = (u - c.u_from) / 2
+            nodes = c.u_from + half[:, None] * (xi[None, :] + 1)
+            sigma = ch.wall(nodes.ravel(), c.side)[:, 7].reshape(nodes.shape)
+            du = (half * (sigma @ w) - target) / ch.wall(u, c.side)[:, 7]
+            u = u - du
+            if np.abs(du).max() < 1e-15:
+                break
+        return u
 
     def gaps(self, s: np.ndarray) -> np.ndarray:
         """Gaps to the left and right walls at arc lengths ``s``, shape (m, 2) [r_o]."""
@@ -378,6 +376,28 @@ class Equilibrium:
             keep = ~(near & (np.abs(gv) < GAP_FLOOR))
             out += [(side, float(a), float(b)) for a, b in zip(sc[keep], gv[keep], strict=True)]
         return out
+
+    def sampled_check(self, m: int = 20001) -> tuple[float, float]:
+        """A posteriori check on m uniformly spaced points of the rod, independent of the pieces' minima.
+
+        Returns (the smallest gap anywhere, the smallest local minimum of a gap more than two
+        samples away from every contact region) [r_o]: no penetration if the first is >= 0 (to
+        round-off), no missed contact if the second is > 0. (Next to a contact the gap rises from
+        0 monotonically, like x^2 at a point and x^3 at a line's end, so it has no minimum there.)
+        """
+        s = np.linspace(0.0, self.length, m)
+        gaps = self.gaps(s)
+        ds = s[1] - s[0]
+        near = np.zeros(m, bool)
+        for c in self.contacts:
+            near |= (s > c.s_from - 2 * ds) & (s < c.s_to + 2 * ds)
+        lowest = math.inf
+        for g in gaps.T:
+            interior = np.flatnonzero((g[1:-1] <= g[:-2]) & (g[1:-1] <= g[2:])) + 1
+            for i in [*interior, 0, m - 1]:
+                if not near[i]:
+                    lowest = min(lowest, float(g[i]))
+        return float(gaps.min()), lowest
 
     def min_free_gap(self) -> tuple[float, int, int, float]:
         """The smallest gap of the free pieces: (gap, piece, side, s)."""

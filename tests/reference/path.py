@@ -253,10 +253,7 @@ def follow(
         crossing = [i for i, (v, _) in ind1.items() if v < 0 and ind0.get(i, (math.inf, 0))[0] >= 0]
         branch = _Branch(eq, eq1)
         if crossing:
-            located = sorted(
-                (_locate(branch, ind, eq, eq1) for ind in crossing),
-                key=lambda t: (abs(t[0] - eq.dl), _priority(t[1])),
-            )
+            located = _earliest(branch, crossing, eq, eq1)
             dl_star, ind, at, nxt = located[0]
             _clamp_events(branch, eq, branch.at(dl_star) if nxt is not None else at, pending, found)
             _fold_events(samples, at, found)
@@ -387,6 +384,23 @@ def _best_switch(at: Equilibrium, ind: Indicator, s: float, dl: float) -> Equili
         if not violated(new, tol=1e-9):
             found.append(new)
     return min(found, key=lambda e: e.energy) if found else None
+
+
+def _earliest(branch: _Branch, crossing: list[Indicator], e0: Equilibrium, e1: Equilibrium) -> list:
+    """The crossings located, earliest first; one still >= 0 at the earliest root so far crosses
+    later and is not located (so the consequences of an event, such as the gap next to a point
+    contact whose margin went negative, cost nothing)."""
+    located = []
+    for ind in sorted(crossing, key=_priority):
+        if located:
+            best = min(located, key=lambda t: abs(t[0] - e0.dl))[0]
+            try:
+                if _value(branch.at(best), ind) >= 0:
+                    continue
+            except SolveError:
+                pass
+        located.append(_locate(branch, ind, e0, e1))
+    return sorted(located, key=lambda t: (abs(t[0] - e0.dl), _priority(t[1])))
 
 
 def _priority(ind: Indicator) -> int:

@@ -266,6 +266,14 @@ class Problem:
             gin = ch.wall([u[0]], r.side)[0]
             if r.line:
                 lk = float(next(line_len))
+                # on the contact M = kappa_w: across a junction where the wall's curvature jumps
+                # M would jump (no such equilibrium), and the Gauss rule would be inexact
+                inside = [j for j in ch.junctions() if min(u) < j < max(u)]
+                if inside:
+                    raise SolveError(
+                        f"line contact on u = [{u[0]:.6g}, {u[1]:.6g}] crosses the wall junction at "
+                        f"u = {inside[0]:.6g} [r_o]: not supported"
+                    )
                 gout = ch.wall([u[1]], r.side)[0]
                 contacts.append(self._line_contact(r, s, lk, u, gin, gout, forces[k], forces[k + 1]))
                 s += lk

@@ -70,10 +70,18 @@ def solve(
     placements = list(us.placements())
     theta = us.theta_at
     tried = []
-    for _ in range(7):
+    for attempt in range(7):
         regions = tuple(Region(p.side, p.line) for p in placements)
         tried.append(regions)
-        eq = solve_set(vessel, dl, regions, theta, placements, n=n)
+        try:
+            eq = solve_set(vessel, dl, regions, theta, placements, n=n)
+        except SolveError:
+            if attempt:
+                raise
+            # the discrete rod can lift off over several nodes inside a line contact's end under
+            # a large R_C: read stage 1 with runs up to 3 % of the rod apart as one region
+            placements, theta = list(us.placements(merge=0.03)), us.theta_at
+            continue
         bad = violated(eq)
         if not bad:
             return eq

@@ -85,11 +85,12 @@ class UniformSolution:
         """theta between the nodes (cubic spline) [rad]."""
         return CubicSpline(self.s, self.theta)(s)
 
-    def placements(self, line_nodes: int = 3) -> tuple[Placement, ...]:
+    def placements(self, line_nodes: int = 3, merge: float = 0.01) -> tuple[Placement, ...]:
         """The contact regions in order from A: runs of touching nodes on one wall.
 
-        A run of at least ``line_nodes`` nodes is a line contact, a shorter one a point contact
-        (placed at the node with the largest force).
+        Touching nodes less than ``merge`` L apart (at least 3 nodes) form one run; a run spanning at least
+        ``line_nodes`` nodes is a line contact, a shorter one a point contact (placed at the node
+        with the largest force).
         """
         out = []
         u = self.u
@@ -98,9 +99,12 @@ class UniformSolution:
             idx = np.flatnonzero(touching)
             if idx.size == 0:
                 continue
-            runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+            # runs closer than merge L are one region: the discrete rod lifts off over a few
+            # nodes just inside a line contact's end, where the concentrated force R_C acts
+            gap_nodes = max(3, int(merge * (self.s.size - 1)))
+            runs = np.split(idx, np.flatnonzero(np.diff(idx) > gap_nodes) + 1)
             for run in runs:
-                if run.size >= line_nodes:
+                if run[-1] - run[0] + 1 >= line_nodes:
                     i, j = run[0], run[-1]
                     out.append(Placement(side, True, self.s[i], self.s[j], u[i], u[j]))
                 else:
