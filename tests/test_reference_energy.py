@@ -247,7 +247,8 @@ def test_script_writes_tables(tmp_path) -> None:
     main = runpy.run_path(str(Path(__file__).resolve().parents[1] / "scripts" / "reference_vessels.py"))[
         "main"
     ]
-    rc = main(["--out", str(tmp_path), "--vessels", "circle", "--push", "0.146", "--pull", "-0.131", "-q"])
+    argv = ["--out", str(tmp_path), "--vessels", "circle", "--push", "0.146", "--pull", "-0.131"]
+    rc = main([*argv, "--check-n", "12", "--uniform-n", "400", "-q"])
     assert rc == 0
     for name in ("circle_events.csv", "circle_events.json", "circle_dl_max.csv", "circle_checks.json"):
         assert (tmp_path / name).stat().st_size > 0
