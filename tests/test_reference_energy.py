@@ -91,6 +91,17 @@ def test_circle_start_state_is_the_free_arc() -> None:
     assert abs(eq.hamiltonian - m**2 / 2) < 1e-12
 
 
+def test_circle_clamp_threshold_is_cot_half_psi() -> None:
+    """The free symmetric rod has |P_B|/|Q_B| = cot(psi/2) at every load (docs/model.md, "Reference
+    state and clamp threshold"): B slips at once just below it and holds just above."""
+    cot = 1 / math.tan(math.radians(75.0))
+    path = follow(CIRCLE, 0.02, mu_b=(cot - 2e-3, cot + 2e-3))
+    assert all(abs(e.clamp_ratio - cot) < 1e-10 for e in path.samples[1:])
+    slips = [e.mu_b for e in path.events if e.kind is EventKind.CLAMP_SLIP]
+    assert slips == [cot - 2e-3]
+    assert path.slip(cot - 2e-3).dl == 0.0
+
+
 def _refined(vessel, dl, n):
     ref = solve(vessel, dl, n=24)
 

@@ -207,7 +207,7 @@ def follow(
     samples, found = [eq], []
     pending = list(mu_b)
     for m in list(pending):
-        if eq.clamp_margin(m) < 0:
+        if not _holds(eq, m):
             found.append(
                 Event(
                     EventKind.CLAMP_SLIP,
@@ -427,9 +427,23 @@ def _next_set(at: Equilibrium, ind: Indicator, s: float, dl: float, n: int) -> t
     raise SolveError("; ".join(errors))
 
 
+def _holds(eq: Equilibrium, mu_b: float) -> bool:
+    """B holds: mu_B |Q_B| >= |P_B|, or B carries no load (a force-free start, where the ratio is
+    round-off over round-off; whether B slips at once shows on the first step)."""
+    return eq.clamp_margin(mu_b) >= 0 or abs(eq.p_b) + abs(eq.q_b) < 1e-9
+
+
 def _clamp_events(branch: _Branch, e0: Equilibrium, e1: Equilibrium, pending: list, found: list) -> None:
     for m in list(pending):
-        if e1.clamp_margin(m) < 0 <= e0.clamp_margin(m):
+        if not _holds(e1, m) and _holds(e0, m):
+            if e0.clamp_margin(m) < 0:
+                # e0 is force-free: B slips as soon as it is loaded
+                note = f"B slips at once: |P_B|/|Q_B| = {e1.clamp_ratio:.6g} > mu_B at Delta_l = {e1.dl:.3g}"
+                found.append(
+                    Event(EventKind.CLAMP_SLIP, e0.dl, e0.pattern(), e0.pattern(), math.nan, 0, e0, m, note)
+                )
+                pending.remove(m)
+                continue
             d = branch.root(lambda e, m=m: e.clamp_margin(m), e0.dl, e1.dl)
             at = branch.at(d)
             found.append(Event(EventKind.CLAMP_SLIP, d, at.pattern(), at.pattern(), math.nan, 0, at, m))
