@@ -53,8 +53,22 @@ def _floats(text: str) -> tuple[float, ...]:
     return out
 
 
+def _count(low: int, high: int, zero: bool = False):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected an integer") from None
+        if not (low <= v <= high or (zero and v == 0)):
+            extra = " or 0" if zero else ""
+            raise argparse.ArgumentTypeError(f"{v}: expected an integer in [{low}, {high}]{extra}")
+        return v
+
+    return parse
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument(
         "--vessels",
@@ -64,10 +78,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--mu-b", type=_floats, default=(1.0, 1.5, 2.0, 3.0), help="friction coefficients of B")
     p.add_argument("--push", type=float, default=0.3, help="follow the push to this Delta_l [r_o]")
     p.add_argument("--pull", type=float, default=-0.3, help="follow the pull to this Delta_l [r_o]")
-    p.add_argument("--n", type=int, default=32, help="LGL intervals per free piece")
-    p.add_argument("--check-n", type=int, default=24, help="second N for the convergence table (0: none)")
+    p.add_argument("--n", type=_count(4, 128), default=32, help="LGL intervals per free piece")
     p.add_argument(
-        "--uniform-n", type=int, default=800, help="stage-1 mesh of the a posteriori check (0: none)"
+        "--check-n",
+        type=_count(4, 128, zero=True),
+        default=48,
+        help="second N for the convergence table (0: none)",
+    )
+    p.add_argument(
+        "--uniform-n",
+        type=_count(8, 5000, zero=True),
+        default=800,
+        help="stage-1 mesh of the a posteriori check (0: none)",
     )
     p.add_argument("--max-force", type=float, default=1e3, help="stop a path where |F_A| exceeds this")
     p.add_argument("-q", "--quiet", action="store_true")
