@@ -259,7 +259,7 @@ def test_script_writes_tables(tmp_path) -> None:
         "main"
     ]
     argv = ["--out", str(tmp_path), "--vessels", "circle", "--push", "0.146", "--pull", "-0.131"]
-    rc = main([*argv, "--check-n", "12", "--uniform-n", "400", "-q"])
+    rc = main([*argv, "--check-n", "16", "--uniform-n", "400", "-q"])
     assert rc == 0
     for name in ("circle_events.csv", "circle_events.json", "circle_dl_max.csv", "circle_checks.json"):
         assert (tmp_path / name).stat().st_size > 0
