@@ -712,6 +712,7 @@ COMMANDS = {
     "sinusoid": lambda t: ["sinusoid", "--cycles", "0.1"],
     "sweep": lambda t: ["sweep", "max-insertion", "--psi-deg", "120", "--mu-clamp", "0.3", "--workers", "1"],
     "calibrate": lambda t: ["calibrate", _calibration_data(t)],
+    "paper": lambda t: ["paper", "--no-sinusoid", "--no-threshold"],
 }
 
 

@@ -571,8 +571,7 @@ def _cmd_paper(args, mode: str) -> int:
     dF = _positive("dF", args.dF, "EI/r_o^2")
     tol = _positive("threshold_tol", args.threshold_tol, "r_o")
     _count("steps_per_quarter", args.steps_per_quarter)
-    _prepare_out(args.out)
-    with progress_bar("paper", unit="eq", mode=mode, count_calls=True) as progress:
+    with _out_folder(args.out), progress_bar("paper", unit="eq", mode=mode, count_calls=True) as progress:
         run = run_paper(
             args.out,
             dF=dF,
