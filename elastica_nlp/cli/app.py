@@ -66,7 +66,6 @@ from .common import (
     _disc,
     _out_dir,
     _out_folder,
-    _prepare_out,
     _print_json,
 )
 from .config import load_config
