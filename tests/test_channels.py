@@ -331,3 +331,135 @@ def test_screened_clearance_minima_are_the_exact_ones(aspect):
             for n in (j - 1, j + 1):
                 if 0 <= n < b - a:
                     assert s[n] == pytest.approx(e[n], abs=1e-14)
+
+
+# -- sampled centrelines: the spline as a lookup, the limits, round-off (issue 20, item 5) -----------
+def _arc_points(n: int, turn: float = 0.0) -> np.ndarray:
+    """n points of the centreline arc of the paper's circle (radius 0.9, psi = 150 deg), turned by
+    ``turn`` [rad] about clamp A."""
+    ph = np.radians(np.linspace(-75, 75, n))
+    r, a = 0.9, math.radians(75)
+    pts = np.c_[r * np.sin(ph) + r * math.sin(a), r * np.cos(ph) - r * math.cos(a)]
+    c, s = math.cos(turn), math.sin(turn)
+    return pts @ np.array([[c, s], [-s, c]])
+
+
+def test_spline_lookup_is_scipys_piecewise_polynomial() -> None:
+    """The bound spline and its first five derivatives against scipy's own PPoly evaluation: at the
+    breaks, one rounding either side of them, between them and beyond the ends."""
+    from scipy.interpolate import PPoly, make_interp_spline
+
+    from elastica_nlp.channels.splines import PiecewisePolynomial, bind
+
+    rng = np.random.default_rng(7)
+    x = np.sort(np.r_[0.0, rng.uniform(0.0, 1.0, 300), 1.0])
+    pp = [PPoly.from_spline(make_interp_spline(x, rng.standard_normal(x.size), k=5)) for _ in range(2)]
+    spline = PiecewisePolynomial("test_spline", pp)
+    u = ca.SX.sym("u")
+    jet = [ca.vertcat(*spline(u))]
+    for _ in range(5):
+        jet.append(ca.jacobian(jet[-1], u))
+    f = ca.Function("jet", [u], bind(jet, u, [spline]))
+    brk = np.unique(pp[0].x)
+    at = np.r_[brk, np.nextafter(brk, -np.inf), np.nextafter(brk, np.inf), rng.uniform(-0.1, 1.1, 500)]
+    values = f.map(at.size)(at[None, :])
+    for order, got in enumerate(values):
+        want = np.stack([p.derivative(order)(at) if order else p(at) for p in pp])
+        scale = np.max(np.abs(want))
+        assert np.max(np.abs(np.asarray(got) - want)) <= 1e-12 * scale, order
+
+
+def test_spline_graph_does_not_grow_with_the_points() -> None:
+    """The wall's CasADi Function has as many instructions for 1000 points as for 25 (it grew with
+    every point when the spline was a chain of if_else pieces: 500 points took minutes)."""
+    few, many = (CentrelineChannel.from_points(_arc_points(n), 0.1) for n in (25, 1000))
+    for side in (Wall.OUTER, Wall.INNER):
+        assert many.wall(side)._f.n_instructions() == few.wall(side)._f.n_instructions()
+    g = many.geometry(Wall.OUTER, np.linspace(0.1, 0.9, 9))
+    assert g.kappa == pytest.approx(-1.0, abs=1e-6)  # the outer wall of the circle, radius 1
+
+
+def test_clamp_b_on_a_chord_along_minus_x_does_not_depend_on_the_sign_of_a_rounding() -> None:
+    """The centreline turned by 180 deg: B lies on the -x axis from A, and atan2 of the chord is +pi
+    or -pi by the sign of B's y. Points 5.6e-16 apart were accepted and refused ("leaves the
+    channel ... at s = -2.237", a negative arc length); both are the same channel."""
+    pts = _arc_points(25, math.pi)
+    got = []
+    for dy in (5.6e-16, -5.6e-16):
+        p = pts.copy()
+        p[-1, 1] = dy
+        got.append(CentrelineChannel.from_points(p, 0.1))
+    plus, minus = got
+    assert plus.s_b0 == pytest.approx(minus.s_b0, rel=1e-12)
+    assert plus.clamp_threshold == pytest.approx(minus.clamp_threshold, rel=1e-12)
+    circle = CircularChannel.from_degrees(150.0, 0.8)  # the 25 points interpolate its mid-line
+    assert plus.s_b0 == pytest.approx(circle.s_b0, rel=1e-5)
+    assert plus.clamp_threshold == pytest.approx(circle.clamp_threshold, rel=1e-5)
+
+
+def test_a_straight_channel_is_a_channel() -> None:
+    """Seven collinear points: the reference rod is the segment AB, clamp B carries no shear, so
+    its threshold |P_B|/|Q_B| is infinite and B slips at once (it was a ZeroDivisionError)."""
+    from elastica_nlp import Friction, max_insertion
+
+    pts = np.c_[np.linspace(0.0, 2.0, 7), 0.5 * np.linspace(0.0, 2.0, 7)]
+    ch = CentrelineChannel.from_points(pts, 0.1)
+    assert ch.clamp_threshold == math.inf and ch.m0 == 0.0
+    assert ch.s_b0 == pytest.approx(math.hypot(2.0, 1.0), rel=1e-12)
+    r = max_insertion(ch, Friction(0.5, 1.0))
+    assert r.outcome == "slips_at_once" and r.dl_max is None
+
+
+@pytest.mark.parametrize(
+    "points, half_width, smoothing, match",
+    [
+        (_arc_points(25), 0.1, math.nan, "smoothing must be a finite real number .* got nan"),
+        (_arc_points(25), 0.1, -1.0, r"smoothing must lie in \[0, inf\)"),
+        (_arc_points(25), 0.1, math.inf, "smoothing must be a finite real number"),
+        (_arc_points(25), [[0.0, 0.1], [1.5, 0.1]], 0.0, r"t must lie in \[0, 1\].*1\.5"),
+        (_arc_points(25), [[0.0, 0.1], [0.5, 0.1], [0.5, 0.1]], 0.0, "t must increase"),
+        (_arc_points(25), [[0.0, 0.1], [1.0, -0.1]], 0.0, "h must be > 0"),
+        (_arc_points(25), [[0.0, 0.1], [1.0, math.nan]], 0.0, "finite"),
+        (_arc_points(25), [[0.0, 0.1]], 0.0, "at least two"),
+        (np.r_[_arc_points(25)[:3], [[math.nan, 0.0]]], 0.1, 0.0, "finite coordinates"),
+        (_arc_points(5), 0.1, 0.0, "6 <= n"),
+        (1000.0 * _arc_points(25), 100.0, 0.0, "length .* must lie in .* divide coordinates in mm"),
+        (np.r_[_arc_points(25)[:3], _arc_points(25)[2:]], 0.1, 0.0, "points 2 and 3"),
+        (_arc_points(1500), 0.1, 0.0, "piece of .* shorter than 0.001"),
+    ],
+    ids=[
+        "smoothing-nan",
+        "smoothing-negative",
+        "smoothing-inf",
+        "profile-t-beyond-1",
+        "profile-t-repeated",
+        "profile-h-negative",
+        "profile-nan",
+        "profile-one-pair",
+        "point-nan",
+        "five-points",
+        "points-in-mm",
+        "repeated-point",
+        "pieces-too-short",
+    ],
+)
+def test_bad_centreline_points_are_one_line(points, half_width, smoothing, match) -> None:
+    with pytest.raises(ValueError, match=match) as exc:
+        CentrelineChannel.from_points(points, half_width, smoothing=smoothing)
+    assert "\n" not in str(exc.value)
+
+
+def test_too_many_points_are_refused_before_anything_is_built() -> None:
+    from elastica_nlp.channels.curves import MAX_CENTRELINE_POINTS
+
+    rows = [[0.0, 0.0]] * (MAX_CENTRELINE_POINTS + 1)  # not even distinct: the count is checked first
+    with pytest.raises(ChannelError, match=f"at most {MAX_CENTRELINE_POINTS} points, got"):
+        CentrelineChannel.from_points(rows, 0.1)
+    with pytest.raises(ChannelError, match=f"at most {MAX_CENTRELINE_POINTS}"):
+        CentrelineChannel.from_points(_arc_points(25), [[0.0, 0.1]] * (MAX_CENTRELINE_POINTS + 1))
+
+
+@pytest.mark.parametrize("radius", [1e308, 1e-300, 2e3])
+def test_arc_radius_is_bounded(radius: float) -> None:
+    with pytest.raises(ValueError, match=r"radius must lie in \[0.001, 1000\]"):
+        CentrelineChannel.arc(150.0, radius, 1e-4)

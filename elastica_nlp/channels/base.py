@@ -32,6 +32,10 @@ __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "registe
 
 _REGISTRY: dict[str, type[Channel]] = {}
 
+#: Angle [rad] between clamp B's axis and the chord AB below which a channel counts as straight (the
+#: reference arc is then the segment AB; elastica_nlp.channels.curves uses the same bound).
+STRAIGHT_TOL = 1e-12
+
 
 class ChannelError(ValueError):
     """A channel definition that cannot be used (the message names what is wrong)."""
@@ -183,11 +187,14 @@ class Channel(ABC):
 
         With mirror-symmetric clamps the force in the free rod is parallel to AB (DESIGN.md), so the
         ratio is the cotangent of the angle between clamp B's axis and the chord AB: cot(psi/2) on
-        the paper's circle (Liu & Chen 2012, Figs 9-11).
+        the paper's circle (Liu & Chen 2012, Figs 9-11). A straight channel (clamp B along AB) has
+        no shear at B: the threshold is infinite, B slips at once under any finite friction.
         """
         a, b = self.clamp_a, self.clamp_b
         chord = math.atan2(b.y - a.y, b.x - a.x)
-        return 1.0 / math.tan(abs(b.theta - chord))
+        # the angle in [0, pi]: a chord along -x has atan2 = +pi or -pi by the sign of a round-off
+        angle = abs(math.remainder(b.theta - chord, 2 * math.pi))
+        return math.inf if angle < STRAIGHT_TOL else 1.0 / math.tan(angle)
 
     def reference_shape(self, s) -> np.ndarray:
         """The reference arc (theta, x, y, M) at arc lengths ``s``, shape (4, len(s))."""

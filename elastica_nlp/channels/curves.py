@@ -14,23 +14,50 @@ from collections.abc import Callable, Hashable, Sequence
 import casadi as ca
 import numpy as np
 
-from .._validate import check_finite
+from .._validate import check_finite, describe
 from .._validate import check_range as _check_range
-from .base import Channel, ChannelError, ClampPose, register
+from .base import STRAIGHT_TOL, Channel, ChannelError, ClampPose, register
+from .splines import PiecewisePolynomial, bind
 from .walls import CurveWall, Wall
 
-__all__ = ["CurveChannel", "EllipticChannel", "CentrelineChannel", "ParametricChannel"]
+__all__ = [
+    "CurveChannel",
+    "EllipticChannel",
+    "CentrelineChannel",
+    "ParametricChannel",
+    "MAX_CENTRELINE_POINTS",
+    "MIN_SPLINE_PIECE",
+    "LENGTH_RANGE",
+]
 
 #: Largest mismatch [rad] between clamp B's direction and the mirror image of A's about AB.
 SYMMETRY_TOL = 1e-9
+#: Most points of a sampled centreline (and of a half-width profile): what the file readers, the
+#: spline fit and the result files (every one records the points, ~40 bytes each) stay quick with.
+MAX_CENTRELINE_POINTS = 20_000
+#: Shortest piece of a centreline's spline, as a fraction of its length. The wall's kappa_w'' (in the
+#: normal load along a line contact) is made of the spline's fifth derivative, whose round-off grows
+#: like (piece length)^-5. An arc of length 2.4 interpolated through n points (pieces 1/n of the
+#: length) has kappa_w'' round-off 1e-3 at n = 1000, where max-insertion takes as long as at n = 31;
+#: 1e-2 at n = 2000, where it takes five times as long (the stepper refines its grid to follow the
+#: noise); 0.7 at n = 5000, where it did not finish in ten minutes.
+MIN_SPLINE_PIECE = 1e-3
+#: Range of a centreline's length and of an arc's radius [dimensionless, lengths / the length scale].
+LENGTH_RANGE = (1e-3, 1e3)
+_LENGTH_WHY = (
+    "channels are dimensionless (lengths / the length scale, e.g. the outer radius; the paper's channel "
+    "is 2.4 long): divide coordinates in mm or pixels by the length scale first"
+)
 
 
 def _arc_through(a: ClampPose, bx: float, by: float) -> tuple[float, float]:
     """(theta_B, length) of the circular arc from A (tangent theta_A) through (bx, by)."""
     chord = math.atan2(by - a.y, bx - a.x)
-    turn = 2.0 * (a.theta - chord)  # clockwise turning, positive like the paper's arc
+    # the angle from the chord to A's tangent, in (-pi, pi]: atan2 of a chord pointing along -x is
+    # +pi or -pi by the sign of a round-off, and the turn must not depend on it
+    turn = 2.0 * math.remainder(a.theta - chord, 2 * math.pi)  # clockwise, positive like the paper's
     c = math.hypot(bx - a.x, by - a.y)
-    length = c if abs(turn) < 1e-12 else c * (turn / 2) / math.sin(turn / 2)
+    length = c if abs(turn / 2) < STRAIGHT_TOL else c * (turn / 2) / math.sin(turn / 2)
     return a.theta - turn, length
 
 
@@ -62,9 +89,14 @@ class CurveChannel(Channel):
         return ()
 
     def family(self) -> Hashable:
-        # the walls' constants are baked into the NLP graph: one NLP per channel definition
-        desc = getattr(self, "_description", None)
-        return (self.kind, repr(desc)) if desc is not None else (self.kind, id(self))
+        # the walls' constants are baked into the NLP graph: one NLP per channel definition; the key
+        # is made once (a centreline's description holds all its points, the NLP cache asks often)
+        key = self.__dict__.get("_family")
+        if key is None:
+            desc = getattr(self, "_description", None)
+            key = (self.kind, repr(desc)) if desc is not None else (self.kind, id(self))
+            self._family = key
+        return key
 
     def wall(self, side: Wall) -> CurveWall:
         return self._outer if Wall(side) is Wall.OUTER else self._inner
@@ -195,6 +227,9 @@ class CentrelineChannel(CurveChannel):
         Parameter interval; the clamps sit on the centreline at its ends.
     description : dict, optional
         What :meth:`to_dict` returns (set by the constructors that can be saved to TOML).
+    pieces : sequence of PiecewisePolynomial, optional
+        The splines the callables evaluate (:mod:`elastica_nlp.channels.splines`; set by
+        :meth:`from_points`).
     """
 
     kind = "centreline"
@@ -206,6 +241,7 @@ class CentrelineChannel(CurveChannel):
         u_range: tuple[float, float],
         *,
         description: dict | None = None,
+        pieces: Sequence[PiecewisePolynomial] = (),
     ) -> None:
         u0, u1 = (check_finite("u_range", v) for v in u_range)
         if not u0 < u1:
@@ -214,10 +250,11 @@ class CentrelineChannel(CurveChannel):
         self._description = description
         self._centreline = centreline
         self._half_width = h
-        self._outer = CurveWall(_offset(centreline, h, +1.0), (u0, u1), Wall.OUTER)
-        self._inner = CurveWall(_offset(centreline, h, -1.0), (u0, u1), Wall.INNER)
+        self._pieces = tuple(pieces)
+        self._outer = CurveWall(_offset(centreline, h, +1.0), (u0, u1), Wall.OUTER, pieces=self._pieces)
+        self._inner = CurveWall(_offset(centreline, h, -1.0), (u0, u1), Wall.INNER, pieces=self._pieces)
         self._check_offsets(u0, u1)
-        c = _centreline_function(centreline)
+        c = _centreline_function(centreline, self._pieces)
         self._a = _pose(c, u0)
         self._b = _pose(c, u1)
         self._finish()
@@ -230,7 +267,7 @@ class CentrelineChannel(CurveChannel):
         c1 = ca.jacobian(c, u)
         c2 = ca.jacobian(c1, u)
         kap = (c1[0] * c2[1] - c1[1] * c2[0]) / (c1[0] ** 2 + c1[1] ** 2) ** 1.5
-        f = ca.Function("offset_check", [u], [kap, self._half_width(u)])
+        f = ca.Function("offset_check", [u], bind([kap, self._half_width(u)], u, self._pieces))
         us = np.linspace(u0, u1, 2001)
         kv, hv = (np.asarray(v).ravel() for v in f.map(us.size)(us[None, :]))
         if not np.all(hv > 0):
@@ -262,7 +299,9 @@ class CentrelineChannel(CurveChannel):
         With ``radius = (1 + eta)/2`` and ``half_width = (1 - eta)/2`` this is the paper's channel.
         """
         psi_deg = _check_range("psi_deg", psi_deg, 0.0, 180.0, "deg")
-        radius = _check_range("radius", radius, 0.0, math.inf, "dimensionless")
+        radius = _check_range(
+            "radius", radius, *LENGTH_RANGE, "dimensionless", lo_open=False, hi_open=False, why=_LENGTH_WHY
+        )
         half_width = _check_range("half_width", half_width, 0.0, radius, "dimensionless")
         psi = math.radians(psi_deg)
         ox, oy = radius * math.sin(psi / 2), -radius * math.cos(psi / 2)
@@ -299,52 +338,90 @@ class CentrelineChannel(CurveChannel):
         Parameters
         ----------
         points : (n, 2) array
-            Centreline points [-], n >= 6.
+            Centreline points [-], 6 <= n <= :data:`MAX_CENTRELINE_POINTS`, consecutive points
+            distinct, the length (the sum of the distances between consecutive points) within
+            :data:`LENGTH_RANGE`. The spline's pieces must be at least :data:`MIN_SPLINE_PIECE` of
+            the length: at most about 1000 evenly spaced points interpolated, many more with smoothing.
         half_width : float or (m, 2) array
-            Constant half-width, or (t, h) pairs with t in [0, 1] the fraction of the centreline's
-            chord length (interpolated by a cubic spline).
+            Constant half-width [-], > 0, or (t, h) pairs with t in [0, 1] increasing, the fraction
+            of the centreline's chord length, and h > 0 (interpolated by a cubic spline; 2 <= m <=
+            :data:`MAX_CENTRELINE_POINTS`).
         smoothing : float
-            Smoothing factor of :func:`scipy.interpolate.splprep` (0: interpolate the points).
+            Smoothing factor of :func:`scipy.interpolate.splprep` [-, a sum of squared distances],
+            finite and >= 0 (0: interpolate the points).
+
+        Notes
+        -----
+        The spline is evaluated by a lookup of its piece (:mod:`elastica_nlp.channels.splines`), so
+        building the channel and its NLP costs about the same whatever the number of points.
         """
         from scipy.interpolate import PPoly, make_interp_spline, splprep
 
-        pts = np.asarray(points, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 6 or not np.all(np.isfinite(pts)):
-            raise ChannelError(
-                f"points must be an (n, 2) array of finite coordinates with n >= 6, got shape {pts.shape}"
-            )
+        pts = _centreline_points(points)
+        smoothing = _check_range(
+            "smoothing", smoothing, 0.0, math.inf, "dimensionless, sum of squared distances", lo_open=False
+        )
         chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-        if not np.all(np.diff(chord) > 0):
-            raise ChannelError("consecutive centreline points must differ")
-        t = chord / chord[-1]
-        tck, _ = splprep(pts.T, u=t, k=5, s=smoothing)
-        knots, coeffs, k = tck
-        px = PPoly.from_spline((knots, coeffs[0], k))
-        py = PPoly.from_spline((knots, coeffs[1], k))
+        total = float(chord[-1])
+        if not LENGTH_RANGE[0] <= total <= LENGTH_RANGE[1]:
+            raise ChannelError(
+                f"the centreline's length (sum of the distances between consecutive points) must lie in "
+                f"[{LENGTH_RANGE[0]:g}, {LENGTH_RANGE[1]:g}] [dimensionless, lengths / the length scale], "
+                f"got {total:.6g}: {_LENGTH_WHY}"
+            )
+        gaps = np.diff(chord)
+        if not np.all(gaps > 0):
+            k = int(np.flatnonzero(gaps <= 0)[0])
+            raise ChannelError(
+                f"consecutive centreline points must differ, got points {k} and {k + 1} at "
+                f"{tuple(pts[k])} and {tuple(pts[k + 1])} (equal to rounding)"
+            )
+        t = chord / total
+        try:
+            tck, _ = splprep(pts.T, u=t, k=5, s=smoothing)
+        except (ValueError, TypeError) as exc:  # FITPACK's own check of its inputs
+            raise ChannelError(
+                f"no smoothing spline through these {len(pts)} points with smoothing = {smoothing!r}: "
+                f"{' '.join(str(exc).split())}"
+            ) from None
+        breaks = np.unique(tck[0])
+        k = int(np.argmin(np.diff(breaks)))
+        if np.diff(breaks)[k] < MIN_SPLINE_PIECE:
+            raise ChannelError(
+                f"the centreline's spline has a piece of {np.diff(breaks)[k]:.2g} of its length (at t = "
+                f"{breaks[k]:.4g}), shorter than {MIN_SPLINE_PIECE:g}: the wall's curvature derivatives "
+                f"would be round-off; give fewer points, or smoothing > 0 (about n sigma^2 for {len(pts)} "
+                "points traced to within sigma)"
+            )
+        knots, coeffs, deg = tck
+        spline = PiecewisePolynomial(
+            "centreline_spline",
+            [PPoly.from_spline((knots, coeffs[0], deg)), PPoly.from_spline((knots, coeffs[1], deg))],
+        )
 
         def centre(u):
-            return (_ppoly_sx(px, u), _ppoly_sx(py, u))
+            x, y = spline(u)
+            return (x, y)
 
-        desc: dict = {"kind": cls.kind, "points": pts.tolist(), "smoothing": float(smoothing)}
+        pieces: list[PiecewisePolynomial] = [spline]
+        desc: dict = {"kind": cls.kind, "points": pts.tolist(), "smoothing": smoothing}
         if np.ndim(half_width) == 0:
             h: float | Callable = check_finite("half_width", half_width)
             desc["half_width"] = h
         else:
-            prof = np.asarray(half_width, dtype=float)
-            if (
-                prof.ndim != 2
-                or prof.shape[1] != 2
-                or prof.shape[0] < 2
-                or not np.all(np.diff(prof[:, 0]) > 0)
-            ):
-                raise ChannelError("a half_width profile must be (t, h) pairs with increasing t in [0, 1]")
-            hp = PPoly.from_spline(make_interp_spline(prof[:, 0], prof[:, 1], k=min(3, prof.shape[0] - 1)))
+            prof = _width_profile(half_width)
+            m = prof.shape[0]
+            width = PiecewisePolynomial(
+                "half_width_spline",
+                [PPoly.from_spline(make_interp_spline(prof[:, 0], prof[:, 1], k=min(3, m - 1)))],
+            )
 
             def h(u):
-                return _ppoly_sx(hp, u)
+                return width(u)[0]
 
+            pieces.append(width)
             desc["half_width"] = prof.tolist()
-        return cls(centre, h, (0.0, 1.0), description=desc)
+        return cls(centre, h, (0.0, 1.0), description=desc, pieces=pieces)
 
     def to_dict(self) -> dict:
         if self._description is None:
@@ -462,15 +539,74 @@ def _offset(centreline: Callable, h: Callable, side: float) -> Callable:
     return position
 
 
-def _centreline_function(centreline: Callable) -> ca.Function:
+def _centreline_function(centreline: Callable, pieces: Sequence[PiecewisePolynomial]) -> ca.Function:
     u = ca.SX.sym("u")
     c = ca.vertcat(*centreline(u))
-    return ca.Function("centreline", [u], [c, ca.jacobian(c, u)])
+    return ca.Function("centreline", [u], bind([c, ca.jacobian(c, u)], u, pieces))
 
 
 def _pose(c: ca.Function, u: float) -> ClampPose:
     pos, d = (np.asarray(v).ravel() for v in c(u))
     return ClampPose(float(pos[0]), float(pos[1]), math.atan2(d[1], d[0]))
+
+
+def _centreline_points(points: object) -> np.ndarray:
+    """The centreline points as an (n, 2) float array, 6 <= n <= MAX_CENTRELINE_POINTS, finite."""
+    n = len(points) if hasattr(points, "__len__") and not isinstance(points, (str, bytes)) else None
+    if n is not None and n > MAX_CENTRELINE_POINTS:  # refused before anything is allocated
+        raise ChannelError(
+            f"a centreline takes at most {MAX_CENTRELINE_POINTS} points, got {n}: beyond that the "
+            "spline's curvature derivatives are round-off (resample the traced centreline more coarsely, "
+            "or smooth it)"
+        )
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise ChannelError(
+            f"points must be an (n, 2) array of finite coordinates, got {describe(points)}"
+        ) from None
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 6 or not np.all(np.isfinite(pts)):
+        raise ChannelError(
+            f"points must be an (n, 2) array of finite coordinates with 6 <= n <= {MAX_CENTRELINE_POINTS}, "
+            f"got shape {pts.shape}"
+            + ("" if pts.ndim != 2 or np.all(np.isfinite(pts)) else " with non-finite values")
+        )
+    return pts
+
+
+def _width_profile(profile: object) -> np.ndarray:
+    """A half-width profile as an (m, 2) array of (t, h): t increasing in [0, 1], h > 0 finite."""
+    n = len(profile) if hasattr(profile, "__len__") and not isinstance(profile, (str, bytes)) else None
+    if n is not None and n > MAX_CENTRELINE_POINTS:
+        raise ChannelError(
+            f"a half_width profile takes at most {MAX_CENTRELINE_POINTS} (t, h) pairs, got {n}"
+        )
+    try:
+        prof = np.asarray(profile, dtype=float)
+    except (TypeError, ValueError):
+        raise ChannelError(
+            f"a half_width profile must be (t, h) pairs of numbers, got {describe(profile)}"
+        ) from None
+    if prof.ndim != 2 or prof.shape[1] != 2 or prof.shape[0] < 2:
+        raise ChannelError(f"a half_width profile must be at least two (t, h) pairs, got shape {prof.shape}")
+    t, h = prof[:, 0], prof[:, 1]
+    if not np.all(np.isfinite(prof)):
+        raise ChannelError("a half_width profile must hold finite numbers, got NaN or infinity")
+    bad = np.flatnonzero((t < 0) | (t > 1))
+    if bad.size:
+        raise ChannelError(
+            f"a half_width profile's t must lie in [0, 1] [fraction of the centreline's length], got t = "
+            f"{t[bad[0]]!r}"
+        )
+    if not np.all(np.diff(t) > 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise ChannelError(f"a half_width profile's t must increase, got t = {t[k + 1]!r} after t = {t[k]!r}")
+    if not np.all(h > 0):
+        k = int(np.flatnonzero(h <= 0)[0])
+        raise ChannelError(
+            f"a half_width profile's h must be > 0 [dimensionless], got h = {h[k]!r} at t = {t[k]!r}"
+        )
+    return prof
 
 
 def _narrowing(n: dict) -> tuple[float, float, float]:
@@ -480,21 +616,3 @@ def _narrowing(n: dict) -> tuple[float, float, float]:
     depth = _check_range("narrowing.depth", n["depth"], 0.0, 1.0, "fraction of the half-width", lo_open=False)
     length = _check_range("narrowing.length", n["length"], 0.0, math.inf, "rad")
     return at, depth, length
-
-
-def _ppoly_sx(pp, u):
-    """A scipy PPoly (piecewise polynomial) as an SX expression of ``u`` (clamped to its breaks)."""
-    x, c = pp.x, pp.c
-    k = c.shape[0] - 1
-
-    def piece(i):
-        d = u - float(x[i])
-        v = 0
-        for m in range(k + 1):
-            v = v * d + float(c[m, i])
-        return v
-
-    expr = piece(0)
-    for i in range(1, c.shape[1]):
-        expr = ca.if_else(u >= float(x[i]), piece(i), expr)
-    return expr

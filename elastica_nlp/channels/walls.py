@@ -20,7 +20,7 @@ from __future__ import annotations
 import functools
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -29,6 +29,7 @@ import numpy as np
 
 from .._rk4 import rk4
 from .._validate import check_finite, describe
+from .splines import PiecewisePolynomial, bind
 
 __all__ = [
     "Wall",
@@ -174,6 +175,9 @@ class CurveWall(WallCurve):
         Length of the channel parameter vector ``p``.
     arc_origin : float, optional
         Parameter at which the arc length w is zero (default ``u_range[0]``).
+    pieces : sequence of PiecewisePolynomial, optional
+        The splines ``position`` evaluates (:mod:`elastica_nlp.channels.splines`): the geometry is
+        differentiated on each spline's piece and the piece is then looked up at u.
     """
 
     def __init__(
@@ -184,6 +188,7 @@ class CurveWall(WallCurve):
         *,
         n_params: int = 0,
         arc_origin: float | None = None,
+        pieces: Sequence[PiecewisePolynomial] = (),
     ) -> None:
         self.side = Wall(side)
         self.u_range = _u_range(f"the {self.side.value} wall's u_range", u_range)
@@ -209,10 +214,11 @@ class CurveWall(WallCurve):
         kappa = (r1[0] * r2[1] - r1[1] * r2[0]) / speed**3
         dkappa = ca.jacobian(kappa, u) / speed
         ddkappa = ca.jacobian(dkappa, u) / speed
+        outs = [r[0], r[1], r1[0] / speed, r1[1] / speed, kappa, dkappa, ddkappa, speed]
         self._f = ca.Function(
             f"wall_{self.side.value}",
             [u, p],
-            [r[0], r[1], r1[0] / speed, r1[1] / speed, kappa, dkappa, ddkappa, speed],
+            bind(outs, u, tuple(pieces)),
             ["u", "p"],
             ["x", "y", "tx", "ty", "kappa", "dkappa", "ddkappa", "speed"],
             # a call node in the NLP graph instead of thousands of inlined instructions: Ipopt's
