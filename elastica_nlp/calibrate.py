@@ -46,7 +46,7 @@ from scipy.optimize import least_squares
 from ._validate import check_callable, check_count, check_instance, check_optional, check_range
 from .channels import Channel, CircularChannel
 from .equilibrium import EquilibriumError
-from .inputs import Discretisation, Friction, SolverOptions
+from .inputs import MAX_MU_WALL, Discretisation, Friction, SolverOptions
 from .io import write_csv, write_json
 from .measurements import Measurements, MeasurementsError, read_measurements
 from .paths import Path, displacement_history
@@ -229,9 +229,18 @@ class _Model:
         key = (fr.mu_wall, fr.mu_clamp)
         if key not in self.histories:
             self.evaluations += 1
+            # a history of thousands of samples takes minutes: its samples as the bar's state
+            advance = getattr(self.progress, "advance", None)
+            step = None
+            if advance is not None:
+                k = self.evaluations
+
+                def step(msg: str) -> None:
+                    advance(0, state=f"history {k}: {msg}")
+
             try:
                 self.histories[key] = model_history(
-                    self.channel, fr, self.u, discretisation=self.disc, options=self.opts
+                    self.channel, fr, self.u, discretisation=self.disc, options=self.opts, progress=step
                 )
             except (StepperError, EquilibriumError, ValueError) as exc:
                 self.histories[key] = " ".join(str(exc).split())
@@ -597,7 +606,7 @@ def calibrate(
         )
 
     lb = np.array([0.0 if n != "EI" else 1e-6 * theta0[i] for i, n in enumerate(fit)])
-    ub = np.array([_MU_MAX if n != "EI" else np.inf for n in fit])
+    ub = np.array([{"mu_wall": min(_MU_MAX, MAX_MU_WALL), "mu_clamp": _MU_MAX}.get(n, np.inf) for n in fit])
     x_scale = np.array([1.0 if n != "EI" else theta0[i] for i, n in enumerate(fit)])
 
     def residuals(ev: _Eval, w: dict[str, float]) -> np.ndarray:

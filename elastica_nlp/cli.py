@@ -348,10 +348,34 @@ def _with_source(msg: str, args: argparse.Namespace | None) -> str:
     return f"{msg} (option {flag})" if flag else msg
 
 
+#: Folders of the operating system that ``--out`` refuses (with everything inside them), besides the
+#: root of a file system: results written there would mix with the system's files (and as root, or
+#: on a system without permissions, nothing else stops it).
+SYSTEM_FOLDERS = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/sbin",
+                  "/sys", "/usr")  # fmt: skip
+
+
+def _system_folder(out: FsPath) -> str | None:
+    """What ``out`` is if it is the root of a file system or inside a system folder, else None."""
+    real = FsPath(os.path.realpath(out))  # symbolic links followed: a link to / is /
+    if real == FsPath(real.anchor):
+        return "the root of the file system"
+    for folder in SYSTEM_FOLDERS:
+        if real == FsPath(folder):
+            return f"the system folder {folder}"
+        if FsPath(folder) in real.parents:
+            return f"inside the system folder {folder}"
+    return None
+
+
 def _prepare_out(out: FsPath | None) -> None:
-    """Check before any computation that results can be written to ``out`` (create it)."""
+    """Check before any computation that results can be written to ``out`` (create it): not the root
+    of a file system, not a system folder (:data:`SYSTEM_FOLDERS`), a writable folder."""
     if out is None:
         return
+    system = _system_folder(out)
+    if system is not None:
+        raise ValueError(f"--out {str(out)!r} is {system}: give a folder of your own for the results")
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     try:

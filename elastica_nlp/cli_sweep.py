@@ -30,9 +30,12 @@ import argparse
 import json
 import logging
 import os
+import socket
+import struct
 import time
 from pathlib import Path
 
+from ._validate import check_range as _check_range
 from .cli_units import add_si_input, add_si_options, apply_si_geometry, physical_setup, resolve_si_inputs
 from .commands import run_sweep
 from .inputs import Discretisation
@@ -43,6 +46,7 @@ from .sweep import (
     CASE_KEYS,
     SweepRun,
     _channel_of,
+    check_case_count,
     columns,
     grid_cases,
     normalise_cases,
@@ -50,7 +54,17 @@ from .sweep import (
     zip_cases,
 )
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "check_scheduler", "DASK_TIMEOUT", "MAX_DASK_TIMEOUT"]
+
+#: Seconds a Dask scheduler has to accept the connection and send its handshake (the default of
+#: --dask-timeout). Dask's own connect timeout covers the connection only: a server that accepts and
+#: never answers kept the command waiting for ever, and one that answers with something else (a
+#: web server, a proxy) made Dask read its first bytes as a message length (2.8 EiB).
+DASK_TIMEOUT = 10.0
+#: Largest --dask-timeout [s].
+MAX_DASK_TIMEOUT = 600.0
+#: Largest first message accepted from a scheduler [bytes]: a Dask handshake is about 60 bytes.
+_MAX_HANDSHAKE_BYTES = 1 << 16
 
 #: case key -> (option, type, help)
 _VALUE_OPTIONS = {
@@ -125,6 +139,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "LocalCluster on this machine (needs pip install 'elastica_nlp[dask]')",
     )
     e.add_argument(
+        "--dask-timeout",
+        type=float,
+        default=DASK_TIMEOUT,
+        metavar="SECONDS",
+        help=f"how long the Dask scheduler has to answer (default {DASK_TIMEOUT:g} s, at most "
+        f"{MAX_DASK_TIMEOUT:g})",
+    )
+    e.add_argument(
         "--out", type=_out_dir, default=None, metavar="DIR", help="write sweep_<kind>.jsonl/.csv/.json"
     )
     e.add_argument("--resume", action="store_true", help="continue the sweep saved in --out after a stop")
@@ -145,6 +167,7 @@ def _cases_file(path: Path) -> list[dict]:
         raise ValueError(f"cases file {str(path)!r} is not valid JSON: {exc}") from None
     if not isinstance(data, list) or not all(isinstance(c, dict) for c in data) or not data:
         raise ValueError(f"cases file {str(path)!r} must hold a non-empty JSON list of objects")
+    check_case_count(len(data), f"cases file {str(path)!r}")
     out = []
     for c in data:
         c = dict(c)
@@ -199,10 +222,99 @@ def _client(args: argparse.Namespace, workers: int | None):
         return Client(cluster), cluster
     if workers is not None:
         raise ValueError("--workers with --dask ADDRESS: the cluster has its own workers (drop --workers)")
+    timeout = args.dask_timeout
+    check_scheduler(args.dask, timeout)
     try:
-        return Client(args.dask, timeout=30), None
+        return Client(args.dask, timeout=timeout), None
     except (OSError, TimeoutError, ValueError) as exc:
         raise ValueError(f"cannot connect to the Dask scheduler at {args.dask!r}: {exc}") from None
+
+
+def check_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
+    """Raise a one-line ValueError unless a Dask scheduler answers at ``address`` within ``timeout``
+    seconds: accepts the connection and sends a Dask handshake.
+
+    A ``tcp://`` address (or ``host:port``) is probed directly: the first 8 bytes must be the length
+    of a message of at most 64 KiB, and the message a Dask handshake (a scheduler sends it first); a
+    server that sends anything else is told apart without reading on. Other schemes (``tls://``, ...)
+    go through Dask's own connection, bounded by the same timeout.
+    """
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    timeout = _check_range("dask_timeout", timeout, 0.0, MAX_DASK_TIMEOUT, "s", hi_open=False)
+    where = f"the Dask scheduler at {address!r}"
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc) if scheme == "tcp" else (None, None)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"--dask {address!r} is not a scheduler address (tcp://HOST:PORT): {exc}") from None
+    late = (
+        f"{where} did not answer within {timeout:g} s (is it a Dask scheduler, and reachable? "
+        "--dask-timeout gives it longer)"
+    )
+    if scheme != "tcp":
+        _check_with_dask(address, timeout, where, late)
+        return
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            head = _read_exactly(sock, 8, deadline)
+            (n,) = struct.unpack("Q", head)  # the length prefix of Dask's TCP frames (native order)
+            if not 0 < n <= _MAX_HANDSHAKE_BYTES:
+                raise ValueError(
+                    f"{where} is not a Dask scheduler: its first bytes {head!r} are not the length of a "
+                    "Dask handshake"
+                )
+            body = _read_exactly(sock, n, deadline)
+    except TimeoutError:
+        raise ValueError(late) from None
+    except OSError as exc:
+        raise ValueError(f"cannot connect to {where}: {exc.strerror or exc}") from None
+    try:
+        from distributed.protocol.core import loads
+        from distributed.protocol.utils import unpack_frames
+
+        msg = loads(unpack_frames(bytearray(body)), deserialize=False)
+    except Exception:  # noqa: BLE001 - whatever the bytes are, they are not a handshake
+        msg = None
+    if not (isinstance(msg, dict) and "python" in msg and "compression" in msg):
+        raise ValueError(f"{where} is not a Dask scheduler: its first message is not a Dask handshake")
+
+
+def _read_exactly(sock: socket.socket, n: int, deadline: float) -> bytes:
+    """``n`` bytes from ``sock`` before ``deadline`` (time.monotonic), else TimeoutError."""
+    buf = bytearray()
+    while len(buf) < n:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        sock.settimeout(left)
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("the connection was closed before a Dask handshake")
+        buf += chunk
+    return bytes(buf)
+
+
+def _check_with_dask(address: str, timeout: float, where: str, late: str) -> None:
+    """Dask's own connection and handshake to ``address``, within ``timeout`` seconds in all."""
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def attempt() -> None:
+        # the client's connection arguments from the Dask configuration (TLS certificates), as Client
+        kw = Security().get_connection_args("client")
+        comm = await asyncio.wait_for(connect(address, timeout=timeout, **kw), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(attempt())
+    except (asyncio.TimeoutError, TimeoutError):
+        raise ValueError(late) from None
+    except (OSError, ValueError, TypeError, MemoryError) as exc:
+        raise ValueError(f"cannot connect to {where}: {' '.join(str(exc).split())[:200]}") from None
 
 
 def _table(rows: list[dict], kind: str) -> list[str]:

@@ -20,6 +20,8 @@ __all__ = [
     "check_finite",
     "MAX_NODES",
     "MAX_SUBSTEPS",
+    "MAX_MU_WALL",
+    "MAX_MU_CLAMP",
     "PSI_RANGE_REASON",
 ]
 
@@ -33,6 +35,17 @@ MAX_NODES = 512
 #: Largest RK4 steps per shooting interval: 32 x 32 is already ~1e-13 accurate; the symbolic
 #: interval grows linearly with substeps (one cold solve ~20 s at 32 x 64).
 MAX_SUBSTEPS = 32
+#: Largest wall friction coefficient mu_l [-]. Guidewire and catheter materials on vessel walls or
+#: tubing have mu_l < 1; along a sliding line contact the axial force changes by the capstan factor
+#: exp(mu_l dtheta) (Liu & Chen 2012, eq. 33-35), 4e13 at mu_l = 10 over a bend of pi rad: beyond the
+#: solver's relative tolerance of 1e-12 the smaller force is round-off.
+MAX_MU_WALL = 10.0
+#: Largest clamp friction coefficient mu_B [-]: a clamp that never slips. 1e12 exceeds the free rod's
+#: |P_B|/|Q_B| = cot(psi/2) for any psi above 1e-10 deg and the |P_B|/|Q_B| every path reaches before
+#: it ends (155 on the paper's circle, where the path ends at F_A = 789); at mu_B = 1e16 Ipopt no
+#: longer converged, and at 1e308 the clamp's friction condition mu_B |Q_B| - |P_B| overflowed and
+#: Ipopt stalled.
+MAX_MU_CLAMP = 1e12
 
 
 @dataclass(frozen=True)
@@ -42,19 +55,26 @@ class Friction:
     Parameters
     ----------
     mu_wall : float
-        Wall friction coefficient mu_l [-], >= 0.
+        Wall friction coefficient mu_l [-], in [0, :data:`MAX_MU_WALL`] = [0, 10].
     mu_clamp : float
-        Static friction coefficient of the output clamp B, mu_B [-], >= 0.
+        Static friction coefficient of the output clamp B, mu_B [-], in
+        [0, :data:`MAX_MU_CLAMP`] = [0, 1e12] (1e12: B never slips).
     """
 
     mu_wall: float = 0.0
     mu_clamp: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("mu_wall", "mu_clamp"):
+        for name, hi, why in (
+            ("mu_wall", MAX_MU_WALL, "the capstan factor exp(mu_wall dtheta) of a sliding contact would be "
+             "beyond the solver's resolution"),
+            ("mu_clamp", MAX_MU_CLAMP, f"mu_clamp = {MAX_MU_CLAMP:g} already means that clamp B never slips"),
+        ):  # fmt: skip
             v = check_finite(name, getattr(self, name), "dimensionless")
             if v < 0:
                 raise ValueError(f"{name} must be >= 0 [dimensionless], got {v!r}")
+            if v > hi:
+                raise ValueError(f"{name} must be <= {hi:g} [dimensionless], got {v!r}: {why}")
             object.__setattr__(self, name, v)
 
     def to_dict(self) -> dict:

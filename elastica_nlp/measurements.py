@@ -42,7 +42,13 @@ from ._validate import check_file_path
 from .io import write_csv
 from .units import PhysicalSetup
 
-__all__ = ["Measurements", "MeasurementsError", "read_measurements", "COLUMNS", "UNITS"]
+__all__ = ["Measurements", "MeasurementsError", "read_measurements", "COLUMNS", "UNITS", "MAX_SAMPLES"]
+
+#: Most samples of a history. Every evaluation of the model in a fit solves one equilibrium per
+#: sample (some 20 ms each on one core), and a fit evaluates the model 10 to 60 times: 10,000
+#: samples are several minutes per evaluation and hours per fit (10^6 rows would be weeks). A bench
+#: records far fewer distinct states; thin a denser record before fitting.
+MAX_SAMPLES = 10_000
 
 #: CSV column of each quantity in each unit system
 COLUMNS = {
@@ -84,7 +90,8 @@ class Measurements:
     Parameters
     ----------
     dl_A : array
-        Length fed in at A at each sample [r_o] (dimensionless) or [m] (SI); finite.
+        Length fed in at A at each sample [r_o] (dimensionless) or [m] (SI); finite; 1 to
+        :data:`MAX_SAMPLES` samples.
     dl_B, F_A : array, optional
         Length let out at B [r_o] or [m], axial force at A [EI/r_o^2] or [N]; NaN where a sample was
         not measured. At least one of them, with at least one value.
@@ -109,6 +116,12 @@ class Measurements:
         dl_A = _array("dl_A", self.dl_A, None, allow_missing=False)
         if dl_A.size < 1:
             raise MeasurementsError(f"{self.source}: no samples")
+        if dl_A.size > MAX_SAMPLES:
+            raise MeasurementsError(
+                f"{self.source}: {dl_A.size} samples, at most {MAX_SAMPLES} can be fitted (each model "
+                "evaluation solves one equilibrium per sample): thin the record, e.g. every "
+                f"{-(-dl_A.size // MAX_SAMPLES)}th row"
+            )
         object.__setattr__(self, "dl_A", dl_A)
         for name in ("dl_B", "F_A", "t"):
             v = getattr(self, name)

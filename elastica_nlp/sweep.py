@@ -28,6 +28,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import inspect
 import itertools
+import math
 import os
 import threading
 import time
@@ -61,6 +62,8 @@ __all__ = [
     "CASE_KEYS",
     "DEFAULTS",
     "KINDS",
+    "MAX_SWEEP_CASES",
+    "check_case_count",
     "SweepRun",
     "columns",
     "grid_cases",
@@ -87,6 +90,11 @@ DEFAULTS: dict[str, Any] = {
     "direction": "push",
     "amplitude": 0.3,
 }
+#: Most cases of one sweep. A case takes seconds to minutes (a max-insertion on the paper's circle
+#: ~5 s on one core, a cycle or a sinusoid several times that): 1e5 cases are about a CPU-month.
+#: The sweep file's header lists every case (~130 bytes each, 13 MB at this bound; 132 MB for the
+#: 1e6 cases of a 100 x 100 x 100 grid), and the cases are checked in memory before the start.
+MAX_SWEEP_CASES = 100_000
 #: case keys that only some kinds take
 _ONLY = {"direction": ("max-insertion", "cycle"), "amplitude": ("sinusoid",)}
 
@@ -240,6 +248,18 @@ class SweepRun:
 
 
 # -- cases ---------------------------------------------------------------------------------------------
+def check_case_count(n: int, what: str = "") -> int:
+    """``n`` if it is at most :data:`MAX_SWEEP_CASES`, else a one-line ValueError (``what`` says where
+    the cases come from)."""
+    if n > MAX_SWEEP_CASES:
+        raise ValueError(
+            f"a sweep takes at most {MAX_SWEEP_CASES} cases, got {n}{f' ({what})' if what else ''}: at "
+            "seconds to minutes per case that is months of computing, and the sweep file lists every case; "
+            "split it into several sweeps"
+        )
+    return n
+
+
 def _value_lists(values: dict) -> dict[str, list]:
     out = {}
     for name in CASE_KEYS:
@@ -277,6 +297,8 @@ def grid_cases(**values: Iterable | None) -> list[dict]:
     """
     lists = _value_lists(values)
     names = list(lists)
+    n = math.prod(len(v) for v in lists.values())
+    check_case_count(n, "the product of " + " x ".join(f"{len(v)} {k}" for k, v in lists.items()))
     return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*lists.values())]
 
 
@@ -297,6 +319,7 @@ def zip_cases(**values: Iterable | None) -> list[dict]:
             f"paired value lists must all have {n} values (or one), got "
             + ", ".join(f"{k}: {m}" for k, m in bad.items())
         )
+    check_case_count(n, "paired value lists")
     return [{k: v[i if len(v) > 1 else 0] for k, v in lists.items()} for i in range(n)]
 
 
@@ -341,6 +364,7 @@ def normalise_cases(
     names = _sensitivity_names(sensitivities)
     if isinstance(cases, (str, bytes, Mapping)) or not isinstance(cases, Sequence):
         raise TypeError(f"cases must be a list of dicts (e.g. from grid_cases), got {describe(cases)}")
+    check_case_count(len(cases))
     out = []
     for i, c in enumerate(cases):
         where = f"cases[{i}]"

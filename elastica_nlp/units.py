@@ -28,9 +28,44 @@ from elastica_nlp._validate import check_finite, check_positive, describe
 from elastica_nlp.inputs import CircularChannel
 from elastica_nlp.io import write_csv
 
-__all__ = ["PhysicalSetup", "PAPER_BENCH", "SI_QUANTITIES", "si_report", "add_si_columns"]
+__all__ = [
+    "PhysicalSetup",
+    "PAPER_BENCH",
+    "SI_QUANTITIES",
+    "si_report",
+    "add_si_columns",
+    "LENGTH_RANGE_M",
+    "EI_RANGE",
+    "YOUNGS_MODULUS_RANGE",
+]
 
 _EI_UNIT = "N·m²"
+
+#: Range of the physical lengths [m]: the outer radius r_o (the length scale; r_i lies in (0, r_o)),
+#: the strip's width and thickness.
+#: From a micrometre (micro-catheter lumens, MEMS channels) to a kilometre (pipeline bends); inside
+#: it, and with EI in :data:`EI_RANGE`, every scale (force EI/r_o^2 in [1e-21, 1e21] N) and every
+#: converted result is a normal finite double. At r_o = 1e-300 m the force scale overflowed, and
+#: the conversion of the results failed after the computation.
+LENGTH_RANGE_M = (1e-6, 1e3)
+#: Range of the flexural rigidity EI [N·m²]: from a 10 µm polymer fibre (~5e-13) to a steel pipe of
+#: a metre (~1e9).
+EI_RANGE = (1e-15, 1e9)
+#: Range of Young's modulus E [Pa]: from soft hydrogels (~1 kPa) to diamond (~1.2e12 Pa).
+YOUNGS_MODULUS_RANGE = (1e3, 1e13)
+
+
+def _in_range(name: str, value: Any, bounds: tuple[float, float], unit: str) -> float:
+    """``value`` as a float in the closed interval ``bounds`` [unit], or a one-line ValueError."""
+    v = check_positive(name, value, unit)
+    lo, hi = bounds
+    if not lo <= v <= hi:
+        raise ValueError(
+            f"{name} must lie in [{lo:g}, {hi:g}] [{unit}], got {v!r} (the documented range of physical "
+            "set-ups, elastica_nlp.units)"
+        )
+    return v
+
 
 #: Dimensionless quantities by name, and the physical unit :meth:`PhysicalSetup.si_fields` gives them
 #: (the suffix of the new key): lengths [r_o] in mm, forces [EI/r_o²] in N, energies (work of F_A)
@@ -77,11 +112,12 @@ class PhysicalSetup:
     Parameters
     ----------
     r_o : float
-        Outer channel radius [m], > 0. The length scale (Liu & Chen 2012, eq. (4)).
+        Outer channel radius [m], in :data:`LENGTH_RANGE_M` = [1e-6, 1e3]. The length scale (Liu &
+        Chen 2012, eq. (4)).
     r_i : float
         Inner channel radius [m], in (0, r_o).
     EI : float
-        Flexural rigidity of the rod [N·m²], > 0.
+        Flexural rigidity of the rod [N·m²], in :data:`EI_RANGE` = [1e-15, 1e9].
 
     See Also
     --------
@@ -99,11 +135,11 @@ class PhysicalSetup:
     EI: float
 
     def __post_init__(self) -> None:
-        r_o = _positive("r_o", self.r_o, "m")
+        r_o = _in_range("r_o", self.r_o, LENGTH_RANGE_M, "m")
         r_i = check_finite("r_i", self.r_i, "m")
         if not 0.0 < r_i < r_o:
             raise ValueError(f"r_i must lie in (0, r_o) = (0, {r_o:g}) [m], got {r_i!r}")
-        ei = _positive("EI", self.EI, _EI_UNIT)
+        ei = _in_range("EI", self.EI, EI_RANGE, _EI_UNIT)
         object.__setattr__(self, "r_o", r_o)
         object.__setattr__(self, "r_i", r_i)
         object.__setattr__(self, "EI", ei)
@@ -115,15 +151,16 @@ class PhysicalSetup:
         Parameters
         ----------
         r_o : float
-            Outer channel radius [m], > 0.
+            Outer channel radius [m], in :data:`LENGTH_RANGE_M`.
         r_i : float
             Inner channel radius [m], in (0, r_o).
         E : float
-            Young's modulus [Pa], > 0.
+            Young's modulus [Pa], in :data:`YOUNGS_MODULUS_RANGE` = [1e3, 1e13].
         b : float
-            Width of the strip, out of the plane of bending [m], > 0.
+            Width of the strip, out of the plane of bending [m], in :data:`LENGTH_RANGE_M`.
         h : float
-            Thickness of the strip, in the plane of bending [m], in (0, min(b, r_o - r_i)):
+            Thickness of the strip, in the plane of bending [m], in :data:`LENGTH_RANGE_M` and
+            (0, min(b, r_o - r_i)):
             no thicker than it is wide (else it would bend the other way) and thinner than
             the gap it lies in.
 
@@ -132,13 +169,13 @@ class PhysicalSetup:
         PhysicalSetup
             With EI = E b h³ / 12 [N·m²].
         """
-        r_o = _positive("r_o", r_o, "m")
+        r_o = _in_range("r_o", r_o, LENGTH_RANGE_M, "m")
         r_i = check_finite("r_i", r_i, "m")
         if not 0.0 < r_i < r_o:
             raise ValueError(f"r_i must lie in (0, r_o) = (0, {r_o:g}) [m], got {r_i!r}")
-        E = _positive("E", E, "Pa")
-        b = _positive("b", b, "m")
-        h = _positive("h", h, "m")
+        E = _in_range("E", E, YOUNGS_MODULUS_RANGE, "Pa")
+        b = _in_range("b", b, LENGTH_RANGE_M, "m")
+        h = _in_range("h", h, LENGTH_RANGE_M, "m")
         if h > b:
             raise ValueError(
                 f"h must be <= b = {b:g} [m] (h is the thickness in the plane of bending), got {h!r}"
