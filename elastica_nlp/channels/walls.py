@@ -214,11 +214,15 @@ class CurveWall(WallCurve):
         kappa = (r1[0] * r2[1] - r1[1] * r2[0]) / speed**3
         dkappa = ca.jacobian(kappa, u) / speed
         ddkappa = ca.jacobian(dkappa, u) / speed
-        outs = [r[0], r[1], r1[0] / speed, r1[1] / speed, kappa, dkappa, ddkappa, speed]
+        outs = bind(
+            [r[0], r[1], r1[0] / speed, r1[1] / speed, kappa, dkappa, ddkappa, speed], u, tuple(pieces)
+        )
+        # the same expressions without kappa' and kappa'': the projections' half of the work
+        self._f_first = ca.Function(f"wall_{self.side.value}_first", [u, p], [ca.vertcat(*outs[:5], outs[7])])
         self._f = ca.Function(
             f"wall_{self.side.value}",
             [u, p],
-            bind(outs, u, tuple(pieces)),
+            outs,
             ["u", "p"],
             ["x", "y", "tx", "ty", "kappa", "dkappa", "ddkappa", "speed"],
             # a call node in the NLP graph instead of thousands of inlined instructions: Ipopt's
@@ -256,11 +260,7 @@ class CurveWall(WallCurve):
     @functools.lru_cache(maxsize=32)  # noqa: B019 - as _mapped
     def _mapped_first(self, n: int) -> ca.Function:
         """x, y, tx, ty, kappa and speed (no curvature derivatives) at n parameter values at once."""
-        u = ca.SX.sym("u")
-        p = ca.SX.sym("p", self.n_params)
-        f = self._f(u, p)
-        stacked = ca.Function("wall_first", [u, p], [ca.vertcat(*f[:5], f[7])])
-        return stacked.map(n)
+        return self._f_first.map(n)
 
     def geometry(self, u, p, *, derivatives: bool = True) -> WallGeometry:
         """Numeric geometry at ``u``; ``derivatives=False`` skips kappa' and kappa'' (NaN), about
