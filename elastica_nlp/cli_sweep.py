@@ -7,6 +7,7 @@
                             [--amplitude V ... | --amplitude-mm MM ...] [--zip | --cases FILE.json]
                             [--sensitivities [NAME ...]]
                             [--out DIR [--resume]] [--workers N] [--dask tcp://HOST:PORT | --dask local]
+                            [--dask-timeout SECONDS]
 
 KIND is ``max-insertion``, ``cycle`` or ``sinusoid``. The value lists span a grid (their
 Cartesian product), or with ``--zip`` are paired element by element; ``--cases FILE.json`` gives
@@ -15,7 +16,10 @@ finished case is appended to ``DIR/sweep_<kind>.jsonl`` at once
 (:mod:`elastica_nlp.sweep_file`), and ``DIR/sweep_<kind>.csv`` and ``.json`` hold the rows in
 case order at the end; ``--resume`` continues a stopped sweep and computes only the missing
 cases. The rows are the same whichever executor ran them (:func:`elastica_nlp.sweep.sweep`); the
-summary and the files are :func:`elastica_nlp.commands.run_sweep`'s.
+summary and the files are :func:`elastica_nlp.commands.run_sweep`'s. A sweep takes at most
+:data:`~elastica_nlp.sweep.MAX_SWEEP_CASES` cases. ``--dask ADDRESS`` first checks that a Dask
+scheduler answers there (:func:`check_scheduler`: the connection and its handshake within
+``--dask-timeout``, default 10 s): none, or a server that is not one, is one line of error.
 ``--sensitivities`` adds the derivatives of every case's results with respect to the named
 parameters (none named: ``mu_wall mu_clamp eta psi``) as columns ``d_<result>_d_<NAME>``
 (:attr:`elastica_nlp.sweep.SweepRun.sensitivities`).

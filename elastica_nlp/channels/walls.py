@@ -366,7 +366,7 @@ class CurveWall(WallCurve):
         a = self.arc_origin
         half = 0.5 * (u - a)
         nodes = a + half[..., None] * (1.0 + _XI)
-        sp = self.geometry(nodes, p).speed
+        sp = self.geometry(nodes, p, derivatives=False).speed
         return half * (sp @ _OMEGA)
 
 
