@@ -9,8 +9,9 @@ Here a spline is the polynomial of one piece, written in SX in a symbol ``q`` th
 piece (its left break and its coefficients): Horner's rule in ``u - left break``, as the if_else
 chain evaluated each piece. The geometry is differentiated with ``q`` held fixed, which is exact
 (the piece does not change with u, almost everywhere), and :func:`bind` then replaces ``q`` by
-the piece at u, found by one non-inlined CasADi Function (a binary search, :func:`casadi.low`, then
-an indexed read of a constant table). The graphs have a fixed size whatever n.
+the piece at u, found by one non-inlined CasADi Function (CasADi interpolants: a binary search of
+the breaks, then exact reads of the table at the piece's number). The graphs have a fixed size, and
+an evaluation a fixed cost, whatever n.
 """
 
 from __future__ import annotations
