@@ -119,8 +119,8 @@ class Measurements:
         if dl_A.size > MAX_SAMPLES:
             raise MeasurementsError(
                 f"{self.source}: {dl_A.size} samples, at most {MAX_SAMPLES} can be fitted (each model "
-                "evaluation solves one equilibrium per sample): thin the record, e.g. every "
-                f"{-(-dl_A.size // MAX_SAMPLES)}th row"
+                "evaluation solves one equilibrium per sample): thin the record, e.g. keep one row in "
+                f"{-(-dl_A.size // MAX_SAMPLES)}"
             )
         object.__setattr__(self, "dl_A", dl_A)
         for name in ("dl_B", "F_A", "t"):
