@@ -133,7 +133,9 @@ def test_a_cases_file_beyond_the_limit_is_refused(capsys, tmp_path) -> None:
     f = tmp_path / "cases.json"
     f.write_text("[" + ",".join(["{}"] * (MAX_SWEEP_CASES + 1)) + "]")
     rc, _, err = run(capsys, "sweep", "max-insertion", "--cases", str(f), "-q")
-    assert rc == 2 and f"got {MAX_SWEEP_CASES + 1} (cases file" in one_error_line(err)
+    line = one_error_line(err)
+    assert rc == 2 and f"holds {MAX_SWEEP_CASES + 1} cases, more than the {MAX_SWEEP_CASES}" in line
+    assert str(f) in line
 
 
 # -- calibration samples -----------------------------------------------------------------------------

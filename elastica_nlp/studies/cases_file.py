@@ -24,15 +24,15 @@ from pathlib import Path
 
 from .._validate import shown, shown_key
 from ..files.datafile import DataFileError, read_json
-from .sweep import CASE_KEYS
+from .sweep import CASE_KEYS, MAX_SWEEP_CASES
 
 __all__ = ["MAX_CASES", "MAX_CASES_BYTES", "read_cases", "source_of"]
 
 #: largest cases file read [bytes]
 MAX_CASES_BYTES = 16 * 2**20
-#: most cases a file may hold (each is a path computation of seconds to minutes: a larger sweep
-#: is better split into several files, each resumable on its own)
-MAX_CASES = 100_000
+#: most cases a file may hold: the most a sweep takes (each is a path computation of seconds to
+#: minutes: a larger sweep is better split into several files, each resumable on its own)
+MAX_CASES = MAX_SWEEP_CASES
 #: longest channel path [characters]
 MAX_PATH = 4096
 

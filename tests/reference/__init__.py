@@ -4,7 +4,7 @@ For frictionless walls and a stuck clamp B the equilibrium of the planar inexten
 is a minimiser of its bending energy, so the contact set can be found by an optimiser with no
 notion of contact patterns. This package shares no code with ``elastica_nlp``: its geometry,
 mechanics and solvers are written here (CasADi for derivatives, Ipopt and Newton for solving).
-Conventions are the library's (docs/model.md, "Conventions" and "Equilibrium"): dimensionless,
+Conventions are the library's (docs/model.md, "Geometry" and "Equilibrium (eq. 6-9)"): dimensionless,
 EI = 1, s the arc length from A, theta the tangent angle, M = theta', t = (cos theta, sin theta),
 nu = (sin theta, -cos theta) the right normal, n = (F_x, F_y) the force of the part beyond s on
 the part before, P = -n . t (compression), Q = -n . nu.
@@ -60,7 +60,7 @@ Q = -kappa_w'; with P_C = -n_k . t(theta_C),
     R_D = sw (Q(D+) - Q(D-)) = sw (-n_(k+1) . nu_D + kappa_w'(D)),
     q = -sw (kappa_w'' + P kappa_w),   P = P_C + (kappa_w^2 - kappa_C^2)/2
 
-(docs/model.md, "Line contact C-D"); on an arc q is constant and P constant.
+(docs/model.md, "Line contact on a general wall"); on an arc q is constant and P constant.
 
 Stationarity in l_k gives, with dE_k/dl_k = -E_k/l_k and d(displacement)/dl_k = displacement/l_k,
 nu_L = mean over piece k of (M^2/2 + n . t) = **H = M^2/2 - P**, the conserved quantity of a

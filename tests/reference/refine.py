@@ -372,7 +372,7 @@ class Problem:
         return float(scipy.linalg.eigh((red + red.T) / 2, (red_m + red_m.T) / 2, eigvals_only=True)[0])
 
     def _point_contact(self, r, s, u, g, n_in, n_out, m_in) -> Contact:
-        # the wall force on the rod: n jumps by -f across the contact (docs/model.md, "Equilibrium")
+        # the wall force on the rod: n jumps by -f across the contact (docs/model.md, "Equilibrium (eq. 6-9)")
         fc = n_in - n_out
         t = np.array([g[2], g[3]])
         nr = np.array([t[1], -t[0]])  # the rod's right normal (t = t_w at a tangential contact)

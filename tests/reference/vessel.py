@@ -1,6 +1,6 @@
 """Vessels: a channel, the two clamps and the reference length L_ref.
 
-Dimensionless as the library (docs/model.md, "Dimensionless variables"): lengths in r_o, EI = 1.
+Dimensionless as the library (docs/model.md, "Dimensionless variables (eq. 4-5)"): lengths in r_o, EI = 1.
 """
 
 from __future__ import annotations
