@@ -15,7 +15,16 @@ import casadi as ca
 from .._rk4 import rk4
 from ..model.inputs import Discretisation
 
-__all__ = ["Builder", "COMMON_PARAMETERS", "OUTPUTS", "parameter_names", "make_interval"]
+__all__ = [
+    "Builder",
+    "COMMON_PARAMETERS",
+    "OUTPUTS",
+    "REGION_OUTPUTS",
+    "parameter_names",
+    "output_names",
+    "region_suffix",
+    "make_interval",
+]
 
 #: Names of the parameter entries after the channel's own (:attr:`Channel.parameter_names`).
 COMMON_PARAMETERS = ("mu_l", "mu_B", "S_ref", "dlB_ref", "tau", "sgnQB")
@@ -29,9 +38,35 @@ OUTPUTS = (
 )  # fmt: skip
 
 
-def parameter_names(channel) -> tuple[str, ...]:
-    """The NLP parameter vector's entry names for ``channel``."""
-    return tuple(channel.parameter_names) + COMMON_PARAMETERS
+#: The outputs every contact region has: region 0 under these names (in :data:`OUTPUTS`), region k >= 1
+#: with the suffix ``_{k+1}`` (:func:`region_suffix`), appended after :data:`OUTPUTS`.
+REGION_OUTPUTS = (
+    "s_C", "theta_C", "R_C", "T_C", "M_C", "s_D", "theta_D", "R_D", "T_D", "mu", "S",
+    "d_p", "d_m", "a_p", "a_m", "u_C", "u_D", "kappa_C", "kappa_D", "L_CD", "q_min",
+)  # fmt: skip
+
+
+def region_suffix(k: int) -> str:
+    """The name suffix of contact region ``k`` (0-based): '' for the first, '_{k+1}' after it."""
+    return "" if k == 0 else f"_{k + 1}"
+
+
+def _regions(pattern) -> int:
+    return 0 if pattern is None else len(pattern.regions)
+
+
+def parameter_names(channel, pattern=None) -> tuple[str, ...]:
+    """The NLP parameter vector's entry names for ``channel`` (and ``pattern``: the rolling references
+    ``S_ref_2``, ``S_ref_3``, ... of its regions after the first, after today's entries)."""
+    extra = tuple(f"S_ref{region_suffix(k)}" for k in range(1, _regions(pattern)))
+    return tuple(channel.parameter_names) + COMMON_PARAMETERS + extra
+
+
+def output_names(pattern=None) -> tuple[str, ...]:
+    """The names of the outputs of ``pattern``'s NLP: :data:`OUTPUTS`, then :data:`REGION_OUTPUTS`
+    of each region after the first with its suffix."""
+    extra = tuple(f"{n}{region_suffix(k)}" for k in range(1, _regions(pattern)) for n in REGION_OUTPUTS)
+    return OUTPUTS + extra
 
 
 def _t(th):
@@ -83,8 +118,9 @@ class Builder:
     """Decision variables, constraints and outputs of one NLP while it is built.
 
     Patterns and walls add to it through :meth:`eq`, :meth:`le` and ``V.add``; ``pc_vec`` are the
-    channel's parameters, ``P`` the common ones by name, ``Xs``/``Ls`` the free segments' nodes and
-    lengths, ``n1`` the internal force on the first segment, ``dl_A`` the length fed in at A.
+    channel's parameters, ``P`` the others by name (:func:`parameter_names`), ``Xs``/``Ls`` the free
+    segments' nodes and lengths, ``n1`` the internal force on the first segment, ``dl_A`` the length
+    fed in at A. A contact region adds its part through :meth:`scope`, which names it.
     """
 
     def __init__(self, pattern, disc: Discretisation, channel, *, sym: type = ca.SX, interval=None) -> None:
@@ -93,10 +129,11 @@ class Builder:
         self.sym = sym
         self.V = _Vars(sym=sym)
         nch = len(channel.parameter_names)
-        self.p = sym.sym("p", nch + len(COMMON_PARAMETERS))
+        names = parameter_names(channel, pattern)[nch:]
+        self.p = sym.sym("p", nch + len(names))
         split = ca.vertsplit(self.p)
         self.pc_vec = self.p[:nch] if nch else sym(0, 1)
-        self.P = dict(zip(COMMON_PARAMETERS, split[nch:], strict=True))
+        self.P = dict(zip(names, split[nch:], strict=True))
         self.g: list[ca.SX] = []
         self.lbg: list[float] = []
         self.ubg: list[float] = []
@@ -120,6 +157,11 @@ class Builder:
         self.ubg.append(0.0)
         self.g_names.append(name)
 
+    def scope(self, k: int) -> _Scope:
+        """Contact region ``k``'s view of the builder: its unknowns, constraints and rolling
+        reference under the names of region ``k`` (:func:`region_suffix`)."""
+        return _Scope(self, region_suffix(k))
+
     def shoot(self, X, n, L, name: str) -> None:
         h = L / self.N
         if self.sym is ca.MX:
@@ -129,3 +171,33 @@ class Builder:
             return
         for i in range(self.N):
             self.eq(name, X[:, i + 1] - self.interval(X[:, i], n, h))
+
+
+class _ScopedVars:
+    """``V.add`` of one region: the block is named with the region's suffix."""
+
+    def __init__(self, V: _Vars, sfx: str) -> None:
+        self._V, self._sfx = V, sfx
+
+    def add(self, name: str, rows: int = 1, cols: int = 1):
+        return self._V.add(name + self._sfx, rows, cols)
+
+
+class _Scope:
+    """What a region (and its wall's line-contact law) builds through: :meth:`Builder.eq`,
+    :meth:`Builder.le` and ``V.add`` with the region's names; the grid and the parameters as the
+    builder's; ``S_ref`` the region's own rolling reference. Region 0's scope has the names of a
+    single contact, so its NLP is the one of a one-region pattern."""
+
+    def __init__(self, b: Builder, sfx: str) -> None:
+        self.b, self.sfx = b, sfx
+        self.V = _ScopedVars(b.V, sfx)
+        self.N, self.disc, self.channel, self.sym = b.N, b.disc, b.channel, b.sym
+        self.pc_vec, self.P = b.pc_vec, b.P
+        self.S_ref = b.P["S_ref" + sfx]
+
+    def eq(self, name: str, expr) -> None:
+        self.b.eq(name + self.sfx, expr)
+
+    def le(self, name: str, expr, ub) -> None:
+        self.b.le(name + self.sfx, expr, ub)

@@ -21,15 +21,26 @@ import numpy as np
 
 from ..channels import Channel
 from ..model.inputs import Discretisation
-from .builder import COMMON_PARAMETERS, OUTPUTS, Builder, _nr, _t, make_interval, parameter_names
+from .builder import (
+    COMMON_PARAMETERS,
+    OUTPUTS,
+    Builder,
+    _nr,
+    _t,
+    make_interval,
+    output_names,
+    parameter_names,
+)
 from .patterns import Pattern
 
 __all__ = [
     "EquilibriumProblem",
+    "ProblemCache",
     "Builder",
     "get_problem",
     "COMMON_PARAMETERS",
     "OUTPUTS",
+    "output_names",
     "parameter_names",
     "make_interval",
 ]
@@ -41,7 +52,7 @@ class EquilibriumProblem:
     Parameters
     ----------
     pattern : Pattern
-        Geometric contact pattern (free / point / line, and the wall).
+        Geometric contact pattern (the sequence of contact regions: wall and point or line).
     disc : Discretisation
         Shooting intervals per free segment and RK4 substeps per interval.
     channel : Channel
@@ -52,7 +63,8 @@ class EquilibriumProblem:
         self.pattern = pattern
         self.disc = disc
         self.family = channel.family()
-        self.parameter_names = parameter_names(channel)
+        self.parameter_names = parameter_names(channel, pattern)
+        self.output_names = output_names(pattern)
         self._channel = channel
         b = _build(pattern, disc, channel, ca.SX)
         x = b.V.vector()
@@ -64,7 +76,7 @@ class EquilibriumProblem:
         self.ubg = np.array(b.ubg)
         self.nlp = {"x": x, "p": b.p, "f": ca.SX(0), "g": ca.vertcat(*b.g)}
         self.outputs = ca.Function(
-            "outputs", [x, b.p], [ca.vertcat(*[b.out[k] for k in OUTPUTS])], ["x", "p"], ["y"]
+            "outputs", [x, b.p], [ca.vertcat(*[b.out[k] for k in self.output_names])], ["x", "p"], ["y"]
         )
         self._solvers: dict[tuple, ca.Function] = {}
         self._mx = None
@@ -111,8 +123,8 @@ class EquilibriumProblem:
         return self._solvers[key]
 
     def _name(self, warm: bool) -> str:
-        wall = "" if self.pattern.wall is None else "_" + self.pattern.wall.value
-        return f"eq_{self.pattern.contact.value}{wall}_{'warm' if warm else 'cold'}"
+        regions = "".join(f"_{r.kind.value}_{r.wall.value}" for r in self.pattern.regions) or "_none"
+        return f"eq{regions}_{'warm' if warm else 'cold'}"
 
     # -- packing ------------------------------------------------------------------------
     def index(self, name: str) -> slice:
@@ -138,7 +150,7 @@ class EquilibriumProblem:
 
     def evaluate(self, x: np.ndarray, p: np.ndarray) -> dict[str, float]:
         y = np.asarray(self.outputs(x, p)).ravel()
-        return dict(zip(OUTPUTS, (float(v) for v in y), strict=True))
+        return dict(zip(self.output_names, (float(v) for v in y), strict=True))
 
 
 def _build(pattern: Pattern, disc: Discretisation, channel: Channel, sym: type, interval=None) -> Builder:
@@ -159,12 +171,10 @@ def _build(pattern: Pattern, disc: Discretisation, channel: Channel, sym: type, 
     b.n1 = -(F_A * _t(thA) + Q_A * _nr(thA))
     b.shoot(b.Xs[0], b.n1, b.Ls[0], "ode_1")  # eq. (6)-(9) with the force of eq. (2)-(3) before C
     nan = ca.SX(np.nan)
-    b.out = {k: nan for k in OUTPUTS}
+    b.out = {k: nan for k in output_names(pattern)}
     b.out.update(M_A=M_A, Q_A=Q_A, F_A=F_A, dl_A=dl_A)
+    # the regions and the free segments beyond the first (each shot after the region before it)
     n_last, total = pattern.build(b)
-    if pattern.n_segments > 1:
-        # eq. (6)-(9) beyond the contact, with the force past C (eq. 2-3) or past D (eq. 37-38)
-        b.shoot(b.Xs[1], n_last, b.Ls[1], "ode_2")
 
     XB = b.Xs[-1][:, N]
     b.eq("bc_B", ca.vertcat(XB[0] - thB, XB[1] - xB, XB[2] - yB))  # eq. (13)-(15)
@@ -185,15 +195,44 @@ def _build(pattern: Pattern, disc: Discretisation, channel: Channel, sym: type, 
     return b
 
 
-_CACHE: dict[tuple, EquilibriumProblem] = {}
+class ProblemCache:
+    """Built problems by ``(pattern, disc, channel.family())``: each built once and re-solved warm.
+
+    Parameters
+    ----------
+    size : int
+        Most problems kept (the oldest is dropped first): bounds the memory of a long session with
+        many channel families and contact sequences.
+    """
+
+    def __init__(self, size: int = 128) -> None:
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+            raise ValueError(f"a problem cache holds at least 1 problem, got size={size!r}")
+        self.size = size
+        self._problems: dict[tuple, EquilibriumProblem] = {}
+
+    def get(self, pattern: Pattern, disc: Discretisation, channel: Channel) -> EquilibriumProblem:
+        """The problem of ``pattern`` and ``disc`` for ``channel``'s family (built on first use)."""
+        key = (pattern, disc, channel.family())
+        if key not in self._problems:
+            if len(self._problems) >= self.size:
+                self._problems.pop(next(iter(self._problems)))
+            self._problems[key] = EquilibriumProblem(pattern, disc, channel)
+        return self._problems[key]
+
+    def __len__(self) -> int:
+        return len(self._problems)
+
+    def clear(self) -> None:
+        self._problems.clear()
+
+
+#: the process's cache, used by :func:`get_problem`
+CACHE = ProblemCache()
 
 
 def get_problem(pattern: Pattern, disc: Discretisation, channel: Channel) -> EquilibriumProblem:
-    """The cached :class:`EquilibriumProblem` for ``(pattern, disc, channel.family())``: built once per
-    process and family (e.g. every circular channel shares one problem per pattern and grid)."""
-    key = (pattern, disc, channel.family())
-    if key not in _CACHE:
-        if len(_CACHE) >= 128:  # bound the memory of a long session with many channel families
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = EquilibriumProblem(pattern, disc, channel)
-    return _CACHE[key]
+    """The cached :class:`EquilibriumProblem` for ``(pattern, disc, channel.family())`` in the
+    process's :data:`CACHE`: built once per process and family (e.g. every circular channel shares
+    one problem per pattern and grid)."""
+    return CACHE.get(pattern, disc, channel)

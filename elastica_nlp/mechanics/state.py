@@ -169,9 +169,7 @@ def derived_values(prob, channel: Channel, friction: Friction, reference, x: np.
 
     v = prob.evaluate(x, _parameters(prob, channel, friction, reference, 1.0))
     v["dl"] = v["dl_A"] - v["dl_B"]
-    if prob.pattern.contact is Contact.POINT:
-        v["mu"] = v["T_C"] / v["R_C"] if v["R_C"] != 0 else math.nan
-    return v
+    return prob.pattern.finish_values(v)
 
 
 def _same(a: float, b: float) -> bool:

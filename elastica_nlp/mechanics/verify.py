@@ -20,11 +20,12 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import simpson, solve_ivp
 
 from ..channels import Channel
 from ..model.inputs import Friction, Wall
-from .patterns import ClampMode, Contact, Pattern, WallMode
+from .builder import region_suffix
+from .patterns import ClampMode, Contact, Pattern, WallMode, region_values
 
 __all__ = ["Shape", "Verification", "reintegrate", "verify"]
 
@@ -116,21 +117,23 @@ def reintegrate(channel: Channel, pattern: Pattern, v: dict[str, float], *, poin
 
     at_C = None
     contact: dict = {}
-    if pattern.contact is Contact.NONE:
-        z = run(z0, 0.0, v["s_B"], n)
-    else:
-        wall = channel.wall(pattern.wall)
-        eps = pattern.wall.eps
-        zC = run(z0, 0.0, v["s_C"], n)
-        at_C = zC
+    z, s0 = z0, 0.0
+    for k, region in enumerate(pattern.regions):
+        local = region_values(v, k)
+        eps = region.wall.eps
+        zC = run(z, s0, local["s_C"], n)
+        at_C = zC if k == 0 else at_C
         thC = zC[0]
-        if pattern.contact is Contact.POINT:
-            fC = eps * v["R_C"] * _nr(thC) - v["T_C"] * _t(thC)
+        if region.kind is Contact.POINT:
+            fC = eps * local["R_C"] * _nr(thC) - local["T_C"] * _t(thC)
             n = n - fC
-            z = run(zC, v["s_C"], v["s_B"], n)
+            z, s0 = zC, local["s_C"]
         else:
-            z, n, contact = _line_contact(channel, wall, eps, v, zC, n, points, svals, pieces, sols)
-            z = run(z, v["s_D"], v["s_B"], n)
+            wall = channel.wall(region.wall)
+            z, n, c = _line_contact(channel, wall, eps, local, zC, n, points, svals, pieces, sols)
+            contact = c if k == 0 else contact
+            s0 = local["s_D"]
+    z = run(z, s0, v["s_B"], n)
     if pieces:
         s = np.concatenate(svals)
         st = np.concatenate(pieces, axis=1)
@@ -190,6 +193,9 @@ class Verification:
     violations: list[str] = field(default_factory=list)
     #: line contact: (s, q) samples of the normal load along C-D from the independent integration
     line_load: tuple[np.ndarray, np.ndarray] | None = None
+    #: two or more regions: the smallest clearance to each wall in each free span J (0-based, span J
+    #: between regions J - 1 and J), away from the span's ends that touch that wall, by (J, wall)
+    span_clearances: dict = field(default_factory=dict)
 
     @property
     def accurate(self) -> bool:
@@ -205,6 +211,12 @@ class Verification:
     def ok(self) -> bool:
         return self.accurate and self.admissible
 
+    def _span_dict(self) -> dict:
+        if not self.span_clearances:
+            return {}
+        gaps = sorted(self.span_clearances.items(), key=lambda kv: (kv[0][0], kv[0][1].value))
+        return {"span_clearances": {f"{w.value}@span{j}": g for (j, w), g in gaps}}
+
     @property
     def max_residual(self) -> float:
         return max(self.residuals.values(), default=0.0)
@@ -218,6 +230,7 @@ class Verification:
             "margins": dict(self.margins),
             "clearance_outer": self.clearance_outer,
             "clearance_inner": self.clearance_inner,
+            **self._span_dict(),
             "problems": list(self.problems),
             "violations": list(self.violations),
         }
@@ -229,9 +242,9 @@ def verify(
     pattern: Pattern,
     v: dict[str, float],
     *,
-    wall_mode: WallMode | None,
+    wall_mode,
     clamp_mode: ClampMode,
-    slip_ref: float,
+    slip_ref,
     dl_B_ref: float,
     nodes: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
     tol: float = 1e-6,
@@ -239,15 +252,20 @@ def verify(
     """Check the equilibrium ``v`` of ``pattern``; return the record and the fine-grid shape.
 
     ``nodes`` maps a segment name to (s positions, states (4, k)) of the NLP's shooting nodes.
+    ``wall_mode`` and ``slip_ref`` are the first region's friction mode and rolling reference, or
+    tuples of one per region. Region k's residuals and margins carry its suffix (``_2``, ...); a
+    sequence of two or more regions is also checked for the order of its regions along the rod,
+    the clearance to both walls in every free span (:attr:`Verification.span_clearances`) and
+    H = M^2/2 - P: constant along every free span, and jumping across each region by the region's
+    tangential force (none on a frictionless wall; docs/model.md).
     """
     ver = Verification(tol=tol)
-    needed = ["M_A", "Q_A", "F_A", "s_B", "dl_A", "dl_B", "P_B", "Q_B"]
-    if pattern.contact is not Contact.NONE:
-        needed += ["s_C", "theta_C", "R_C", "T_C", "S", "u_C"]
-    if pattern.contact is Contact.LINE:
-        needed += ["theta_D", "R_D", "mu", "s_D", "u_D"]
-    bad = [k for k in needed if not math.isfinite(v.get(k, math.nan))]
+    K = len(pattern.regions)
+    modes = wall_mode if isinstance(wall_mode, tuple) else (wall_mode,) * K
+    refs = tuple(slip_ref) if isinstance(slip_ref, (tuple, list)) else (slip_ref,) * K
+    refs = refs + (0.0,) * (K - len(refs))
     empty = Shape(*(np.array([np.nan]) for _ in range(5)))
+    bad = _non_finite(pattern, v)
     if bad:
         ver.problems.append(f"solution contains non-finite values ({', '.join(bad)})")
         return ver, empty
@@ -266,27 +284,91 @@ def verify(
     r["bc_A"] = float(np.max(np.abs(X0 - np.array([a.theta, a.x, a.y, v["M_A"]]))))
     r["ode_defect"] = chain.defect
     _boundary_B(r, segs[-1][1][:, -1], cb)
-    if pattern.contact is not Contact.NONE:
-        zC = segs[0][1][:, -1]
-        _contact_C(r, channel, pattern, v, zC)
-        X2 = segs[1][1][:, 0]
-        if pattern.contact is Contact.POINT:
-            r["cont_C"] = float(np.max(np.abs(X2 - zC)))
-        else:
-            # the integrated contact must end where the NLP's does (the capstan law, or the general
-            # equations, of the NLP against an independent integration), and the rod beyond D must
-            # start from the wall state there
-            c = chain.contact
-            r["line_end_u"] = abs(c["u_D"] - v["u_D"])
-            r["line_end_theta"] = abs(c["theta_D"] - v["theta_D"])
-            r["line_R_C"] = abs(c["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
-            r["start_D"] = float(np.max(np.abs(X2 - c["state_D"])))
-            ver.line_load = (c["s"], c["q"])
+    for k, region in enumerate(pattern.regions):
+        _region_geometry(
+            ver,
+            channel,
+            region,
+            region_values(v, k),
+            segs[k][1][:, -1],
+            segs[k + 1][1][:, 0],
+            chain.contacts[k],
+            region_suffix(k),
+        )
     r["length"] = abs(v["s_B"] - (channel.s_b0 + v["dl_A"] - v["dl_B"]))
-    n_last = chain.forces[-1]
-    ch = chain
+    _clamp_B(ver, friction, chain.forces[-1], v, clamp_mode, dl_B_ref, cb, tol)
+    for k, region in enumerate(pattern.regions):
+        _region_friction(
+            ver,
+            channel,
+            friction,
+            region,
+            region_values(v, k),
+            modes[k],
+            refs[k],
+            chain.contacts[k],
+            region_suffix(k),
+            tol,
+        )
+    if K > 1:
+        _sequence_checks(ver, channel, pattern, v, chain, tol)
 
-    # Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force.
+    # No penetration, along the whole rod.
+    sh = chain.shape
+    ver.clearance_outer, ver.clearance_inner = _clearances(chain, channel)
+    if ver.clearance_outer < -tol:
+        ver.violations.append(f"rod penetrates the outer wall by {-ver.clearance_outer:.3g}")
+    if ver.clearance_inner < -tol:
+        ver.violations.append(f"rod penetrates the inner wall by {-ver.clearance_inner:.3g}")
+    # The channel, and the model, end at the clamps: the rod stays in front of both.
+    for name, behind in _behind_clamps(sh, channel):
+        if behind > tol:
+            ver.violations.append(
+                f"rod leaves the channel behind clamp {name} by {behind:.3g} (the model ends at the "
+                "clamps: a rod bulging out of the channel's end is not modelled)"
+            )
+    for name, val in r.items():
+        if not math.isfinite(val) or val > tol:
+            ver.problems.append(f"residual {name} = {val:.3g} exceeds {tol:g}")
+    return ver, sh
+
+
+def _non_finite(pattern: Pattern, v: dict[str, float]) -> list[str]:
+    """The values an equilibrium of ``pattern`` needs that are missing or not finite."""
+    needed = ["M_A", "Q_A", "F_A", "s_B", "dl_A", "dl_B", "P_B", "Q_B"]
+    for k, region in enumerate(pattern.regions):
+        names = ["s_C", "theta_C", "R_C", "T_C", "S", "u_C"]
+        if region.kind is Contact.LINE:
+            names += ["theta_D", "R_D", "mu", "s_D", "u_D"]
+        needed += [n + region_suffix(k) for n in names]
+    return [k for k in needed if not math.isfinite(v.get(k, math.nan))]
+
+
+def _region_geometry(ver: Verification, channel, region, v: dict, zC, X2, contact: dict, sfx: str) -> None:
+    """Residuals of one region's contact: at C on the wall, tangent to it, and across it (a point:
+    the state continuous; a line: the independently integrated contact ends where the NLP's does)."""
+    r = ver.residuals
+    _contact_C(r, channel, region, v, zC, sfx)
+    if region.kind is Contact.POINT:
+        r["cont_C" + sfx] = float(np.max(np.abs(X2 - zC)))
+        return
+    # the integrated contact must end where the NLP's does (the capstan law, or the general
+    # equations, of the NLP against an independent integration), and the rod beyond D must
+    # start from the wall state there
+    c = contact
+    r["line_end_u" + sfx] = abs(c["u_D"] - v["u_D"])
+    r["line_end_theta" + sfx] = abs(c["theta_D"] - v["theta_D"])
+    r["line_R_C" + sfx] = abs(c["R_C"] - v["R_C"]) / max(1.0, abs(v["R_C"]))
+    r["start_D" + sfx] = float(np.max(np.abs(X2 - c["state_D"])))
+    if not sfx:
+        ver.line_load = (c["s"], c["q"])
+
+
+def _clamp_B(
+    ver: Verification, friction, n_last, v: dict, clamp_mode, dl_B_ref: float, cb, tol: float
+) -> None:
+    """Friction at B (Coulomb, |P_B| <= mu_B |Q_B|), from the re-integrated end force."""
+    r = ver.residuals
     P_B = -float(n_last @ _t(cb.theta))
     Q_B = float(n_last @ _nr(cb.theta))
     # forces relative to their size above 1 (large pushes carry proportionally larger errors)
@@ -311,77 +393,72 @@ def verify(
         if friction.mu_clamp > 0 and sgn * ddlB < -tol:
             ver.violations.append(f"clamp B slips against its friction force (Delta(Delta_l_B) = {ddlB:.3g})")
 
-    if pattern.contact is not Contact.NONE:
-        wall = channel.wall(pattern.wall)
-        sw = pattern.wall.eps
-        mu_l = friction.mu_wall
-        g = wall.geometry(np.array([v["u_C"]]), channel.p)
-        if pattern.contact is Contact.POINT:
-            R, T = v["R_C"], v["T_C"]
-            forces = {"R_C": R}
-            ver.margins["wall_cone"] = mu_l * R - abs(T)
-            ratio_err = lambda sgn: abs(T - sgn * mu_l * R)  # noqa: E731
-            # the rod must curve at least as much as the wall at C: sw (kappa_w - M_C) >= 0
-            curv = sw * (float(g.kappa[0]) - v["M_C"])
-            ver.margins["curvature_C"] = curv
-            if curv < -tol:
-                ver.violations.append(
-                    f"point contact with the rod flatter than the wall at C (margin {curv:.3g}): line contact"
-                )
-        else:
-            mu = v["mu"]
-            forces = {"R_C": v["R_C"], "R_D": v["R_D"]}
-            ver.margins["wall_cone"] = mu_l - abs(mu)
-            ratio_err = lambda sgn: abs(mu - sgn * mu_l)  # noqa: E731
-            length = v["s_D"] - v["s_C"]
-            ver.margins["contact_length"] = length
-            if length < -tol:
-                ver.violations.append(f"line contact of negative length {length:.3g}")
-            q_min = ch.contact.get("q_min", math.nan)
-            ver.margins["normal_load"] = q_min
-            if q_min < -tol:
-                ver.violations.append(
-                    f"the wall pulls on the rod inside the line contact: normal load q = {q_min:.3g} < 0"
-                )
-        for name, f in forces.items():
-            ver.margins[f"normal_{name}"] = f
-            if f < -tol:
-                ver.violations.append(f"wall pulls on the rod: {name} = {f:.3g} < 0 (separation)")
-        S = v["dl_A"] - v["s_C"] + float(wall.arc(np.array([v["u_C"]]), channel.p)[0])
-        r["slip_def"] = abs(S - v["S"])
-        dS = S - slip_ref
-        if wall_mode is WallMode.ROLL:
-            r["rolling"] = abs(dS)
-            if ver.margins["wall_cone"] < -tol:
-                ver.violations.append(
-                    f"rolling outside the friction cone (margin {ver.margins['wall_cone']:.3g})"
-                )
-        elif wall_mode is not None:
-            sgn = wall_mode.sign
-            r["sliding_law"] = ratio_err(sgn)
-            if mu_l > 0 and sgn * dS < -tol:
-                ver.violations.append(
-                    f"sliding against the friction force (Delta S = {dS:.3g}, mode {wall_mode.value})"
-                )
 
-    # No penetration, along the whole rod.
-    sh = ch.shape
-    ver.clearance_outer, ver.clearance_inner = _clearances(ch, channel)
-    if ver.clearance_outer < -tol:
-        ver.violations.append(f"rod penetrates the outer wall by {-ver.clearance_outer:.3g}")
-    if ver.clearance_inner < -tol:
-        ver.violations.append(f"rod penetrates the inner wall by {-ver.clearance_inner:.3g}")
-    # The channel, and the model, end at the clamps: the rod stays in front of both.
-    for name, behind in _behind_clamps(sh, channel):
-        if behind > tol:
+def _region_friction(
+    ver: Verification,
+    channel,
+    friction,
+    region,
+    v: dict,
+    wall_mode,
+    slip_ref: float,
+    contact: dict,
+    sfx: str,
+    tol: float,
+) -> None:
+    """One region's normal forces, friction cone, curvature or normal load, slip and friction law."""
+    r, m = ver.residuals, ver.margins
+    wall = channel.wall(region.wall)
+    sw = region.wall.eps
+    mu_l = friction.mu_wall
+    at = "" if not sfx else f" (region {int(sfx[1:])})"
+    if region.kind is Contact.POINT:
+        R, T = v["R_C"], v["T_C"]
+        forces = {"R_C": R}
+        m["wall_cone" + sfx] = mu_l * R - abs(T)
+        ratio_err = lambda sgn: abs(T - sgn * mu_l * R)  # noqa: E731
+        # the rod must curve at least as much as the wall at C: sw (kappa_w - M_C) >= 0
+        g = wall.geometry(np.array([v["u_C"]]), channel.p)
+        curv = sw * (float(g.kappa[0]) - v["M_C"])
+        m["curvature_C" + sfx] = curv
+        if curv < -tol:
             ver.violations.append(
-                f"rod leaves the channel behind clamp {name} by {behind:.3g} (the model ends at the "
-                "clamps: a rod bulging out of the channel's end is not modelled)"
+                f"point contact with the rod flatter than the wall at C{at} (margin {curv:.3g}): line contact"
             )
-    for name, val in r.items():
-        if not math.isfinite(val) or val > tol:
-            ver.problems.append(f"residual {name} = {val:.3g} exceeds {tol:g}")
-    return ver, sh
+    else:
+        mu = v["mu"]
+        forces = {"R_C": v["R_C"], "R_D": v["R_D"]}
+        m["wall_cone" + sfx] = mu_l - abs(mu)
+        ratio_err = lambda sgn: abs(mu - sgn * mu_l)  # noqa: E731
+        length = v["s_D"] - v["s_C"]
+        m["contact_length" + sfx] = length
+        if length < -tol:
+            ver.violations.append(f"line contact{at} of negative length {length:.3g}")
+        q_min = contact.get("q_min", math.nan)
+        m["normal_load" + sfx] = q_min
+        if q_min < -tol:
+            ver.violations.append(
+                f"the wall pulls on the rod inside the line contact{at}: normal load q = {q_min:.3g} < 0"
+            )
+    for name, f in forces.items():
+        m[f"normal_{name}{sfx}"] = f
+        if f < -tol:
+            ver.violations.append(f"wall pulls on the rod: {name}{sfx} = {f:.3g} < 0 (separation)")
+    S = v["dl_A"] - v["s_C"] + float(wall.arc(np.array([v["u_C"]]), channel.p)[0])
+    r["slip_def" + sfx] = abs(S - v["S"])
+    dS = S - slip_ref
+    if wall_mode is WallMode.ROLL:
+        r["rolling" + sfx] = abs(dS)
+        if m["wall_cone" + sfx] < -tol:
+            cone = m["wall_cone" + sfx]
+            ver.violations.append(f"rolling outside the friction cone{at} (margin {cone:.3g})")
+    elif wall_mode is not None:
+        sgn = wall_mode.sign
+        r["sliding_law" + sfx] = ratio_err(sgn)
+        if mu_l > 0 and sgn * dS < -tol:
+            ver.violations.append(
+                f"sliding against the friction force{at} (Delta S = {dS:.3g}, mode {wall_mode.value})"
+            )
 
 
 @dataclass
@@ -393,7 +470,8 @@ class _NodeChain:
     forces: list[np.ndarray]
     defect: float
     pieces: list  # (s0, s1, samples s, states (4, k), force) of each free segment
-    contact: dict = field(default_factory=dict)
+    contact: dict = field(default_factory=dict)  # the first region's (a line's integrated contact)
+    contacts: list = field(default_factory=list)  # every region's ({} for a point)
 
 
 #: samples per shooting interval of the verification (the nodes included): shape and clearance grid
@@ -447,19 +525,23 @@ def _node_chain(channel: Channel, pattern: Pattern, v: dict[str, float], segs: l
     a = channel.clamp_a
     n1 = -(v["F_A"] * _t(a.theta) + v["Q_A"] * _nr(a.theta))
     forces = [n1]
-    contact: dict = {}
-    if pattern.contact is not Contact.NONE:
-        zC = segs[0][1][:, -1]
-        eps = pattern.wall.eps
-        if pattern.contact is Contact.POINT:
-            forces.append(n1 - (eps * v["R_C"] * _nr(zC[0]) - v["T_C"] * _t(zC[0])))
+    contacts: list[dict] = []
+    for k, region in enumerate(pattern.regions):
+        local = region_values(v, k)
+        zC = segs[k][1][:, -1]
+        eps = region.wall.eps
+        n = forces[-1]
+        if region.kind is Contact.POINT:
+            contacts.append({})
+            forces.append(n - (eps * local["R_C"] * _nr(zC[0]) - local["T_C"] * _t(zC[0])))
         else:
-            contact = _line_contact_fast(channel, channel.wall(pattern.wall), eps, v, zC, n1)
-            forces.append(contact["n"])
+            contacts.append(_line_contact_fast(channel, channel.wall(region.wall), eps, local, zC, n))
+            forces.append(contacts[-1]["n"])
     defect = 0.0
     svals, states, pieces = [], [], []
     for k, (s_nodes, X) in enumerate(segs):
-        if k == 1 and contact and contact["length"] > 0:
+        contact = contacts[k - 1] if k >= 1 else {}
+        if contact and contact["length"] > 0:
             svals.append(contact["s"])
             states.append(contact["states"])
         d, s, st = _segment(s_nodes, X, forces[k])
@@ -468,7 +550,7 @@ def _node_chain(channel: Channel, pattern: Pattern, v: dict[str, float], segs: l
         states.append(st)
         pieces.append((float(s_nodes[0]), float(s_nodes[-1]), s, st, forces[k]))
     shape = Shape(np.concatenate(svals), *np.concatenate(states, axis=1))
-    return _NodeChain(shape, forces, defect, pieces, contact)
+    return _NodeChain(shape, forces, defect, pieces, contacts[0] if contacts else {}, contacts)
 
 
 @functools.lru_cache(maxsize=32)
@@ -617,19 +699,91 @@ def _boundary_B(r: dict, zB: np.ndarray, cb) -> None:
     r["bc_B_y"] = abs(zB[2] - cb.y)
 
 
-def _contact_C(r: dict, channel: Channel, pattern: Pattern, v: dict, zC: np.ndarray) -> None:
+def _contact_C(r: dict, channel: Channel, region, v: dict, zC: np.ndarray, sfx: str = "") -> None:
     """Residuals of the contact at C for the rod's state ``zC`` there: on the wall, tangent to it,
-    at the NLP's angle, and (line contact) with the wall's curvature."""
-    wall = channel.wall(pattern.wall)
+    at the NLP's angle, and (line contact) with the wall's curvature (names with the region's
+    suffix ``sfx``; ``v`` under a single contact's names)."""
+    wall = channel.wall(region.wall)
     u = zC[0] if wall.tangent_parametrised else v["u_C"]
-    wx, wy = channel.wall_point(u, pattern.wall)
-    r["contact_C"] = math.hypot(zC[1] - wx, zC[2] - wy)
+    wx, wy = channel.wall_point(u, region.wall)
+    r["contact_C" + sfx] = math.hypot(zC[1] - wx, zC[2] - wy)
     g = wall.geometry(np.array([u]), channel.p)
     if not wall.tangent_parametrised:
         # tangency: the rod's direction is the wall's (sin of the angle between them, and the right branch)
         cross = math.cos(zC[0]) * float(g.ty[0]) - math.sin(zC[0]) * float(g.tx[0])
         dot = math.cos(zC[0]) * float(g.tx[0]) + math.sin(zC[0]) * float(g.ty[0])
-        r["tangent_C"] = abs(cross) if dot > 0 else 2.0
-    r["theta_C"] = abs(zC[0] - v["theta_C"])
-    if pattern.contact is Contact.LINE:
-        r["curvature_C"] = abs(zC[3] - float(g.kappa[0]))
+        r["tangent_C" + sfx] = abs(cross) if dot > 0 else 2.0
+    r["theta_C" + sfx] = abs(zC[0] - v["theta_C"])
+    if region.kind is Contact.LINE:
+        r["curvature_C" + sfx] = abs(zC[3] - float(g.kappa[0]))
+
+
+#: a clearance sample counts as rising away from a span end that touches the wall unless it falls by
+#: more than this [-] (round-off of the projections)
+_RISE_TOL = 1e-12
+
+
+def _span_gap(
+    channel: Channel, wall: Wall, s: np.ndarray, st: np.ndarray, touch_start: bool, touch_end: bool
+) -> float:
+    """The smallest clearance to ``wall`` along one free span's samples, away from the ends that touch
+    that wall: from such an end the clearance rises from 0, and that rise (up to its first local
+    maximum) is the end's own contact, not a new one. With nothing left, the largest clearance.
+    The minimum is refined by the parabola through its neighbouring samples."""
+    gap = np.asarray(channel.clearance(st[1], st[2], wall), dtype=float)
+    lo, hi = 0, gap.size
+    if touch_start:
+        while lo + 1 < hi and gap[lo + 1] >= gap[lo] - _RISE_TOL:
+            lo += 1
+    if touch_end:
+        while hi - 2 >= lo and gap[hi - 2] >= gap[hi - 1] - _RISE_TOL:
+            hi -= 1
+    if hi - lo <= 1 and (touch_start or touch_end):
+        return float(np.max(gap))
+    j = lo + int(np.argmin(gap[lo:hi]))
+    best = float(gap[j])
+    if 0 < j < gap.size - 1:
+        den = gap[j - 1] - 2 * gap[j] + gap[j + 1]
+        if den > 0:
+            best = min(best, float(gap[j] - 0.125 * (gap[j - 1] - gap[j + 1]) ** 2 / den))
+    return best
+
+
+def _energy(st: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """H = M^2/2 - P, P = -n . t(theta), on a free segment's samples (constant there: docs/model.md)."""
+    return 0.5 * st[3] ** 2 + n[0] * np.cos(st[0]) + n[1] * np.sin(st[0])
+
+
+def _sequence_checks(
+    ver: Verification, channel: Channel, pattern: Pattern, v: dict, chain, tol: float
+) -> None:
+    """What a sequence of regions adds: the regions in order along the rod, the clearance to both walls
+    in every free span, and H = M^2/2 - P constant along free spans, jumping across each region by
+    its tangential force: T_C at a point, T_C + mu integral(q) + T_D along a line (docs/model.md)."""
+    spans = pattern.spans(v)
+    regions = pattern.regions
+    for j, (a, b) in enumerate(spans):
+        ver.margins[f"span_length@span{j}"] = b - a
+        if b - a < -tol:
+            ver.violations.append(
+                f"contact regions out of order along the rod: span {j} of length {b - a:.3g}"
+            )
+    for j, (_s0, _s1, s, st, _n) in enumerate(chain.pieces):
+        for wall in (Wall.OUTER, Wall.INNER):
+            start = j > 0 and regions[j - 1].wall is wall
+            end = j < len(regions) and regions[j].wall is wall
+            ver.span_clearances[(j, wall)] = _span_gap(channel, wall, s, st, start, end)
+    H = [_energy(st, n) for *_, st, n in chain.pieces]
+    scale = max(1.0, max(float(np.max(np.abs(h))) for h in H))
+    for j, h in enumerate(H):
+        ver.residuals[f"energy@span{j}"] = float(np.max(h) - np.min(h)) / scale
+    for k, region in enumerate(regions):
+        local = region_values(v, k)
+        jump = float(H[k + 1][0] - H[k][-1])
+        if region.kind is Contact.POINT:
+            tangential = local["T_C"]
+        else:
+            c = chain.contacts[k]
+            load = float(simpson(c["q"], x=c["s"])) if c["s"].size > 2 else 0.0
+            tangential = local["T_C"] + local["mu"] * load + local["T_D"]
+        ver.residuals["energy_jump" + region_suffix(k)] = abs(jump - tangential) / scale

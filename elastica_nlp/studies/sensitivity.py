@@ -46,7 +46,7 @@ import scipy.sparse.linalg as spla
 from .._validate import check_instance
 from ..channels import Channel
 from ..drivers.paths import MaxInsertion, Path, sinusoid_input
-from ..mechanics.equilibrium import StepResult, _bounds
+from ..mechanics.equilibrium import Reference, StepResult, _bounds, parameter_vector
 from ..mechanics.newton import square_system
 from ..mechanics.nlp import OUTPUTS, EquilibriumProblem, get_problem
 from ..mechanics.patterns import ClampMode, Contact, Control, WallMode
@@ -222,16 +222,9 @@ def _point(prob, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
 
 
 def _p_vector(prob, r: StepResult, slip: float, dl_B: float, sgnQB: float) -> np.ndarray:
-    vals = {
-        "mu_l": r.friction.mu_wall,
-        "mu_B": r.friction.mu_clamp,
-        "S_ref": slip,
-        "dlB_ref": dl_B,
-        "tau": 1e6,  # enters only the complementarity inequalities, not the equalities
-        "sgnQB": sgnQB,
-    }
-    vals.update(zip(r.channel.parameter_names, r.channel.parameters(), strict=True))
-    return np.array([vals[k] for k in prob.parameter_names])
+    # tau = 1e6 enters only the complementarity inequalities, not the equalities
+    ref = Reference(slips=(slip, *r.reference.slips[1:]), dl_B=dl_B)
+    return parameter_vector(prob, r.channel, r.friction, ref, sgn_q_b=sgnQB)
 
 
 def _result_point(r: StepResult) -> _Point:
@@ -240,7 +233,7 @@ def _result_point(r: StepResult) -> _Point:
     if r._x is None:
         raise SensitivityError(f"the equilibrium at input {r.value:.10g} carries no solution vector")
     prob = get_problem(r.pattern, r.discretisation, r.channel)
-    lbx, ubx = _bounds(prob, r.channel, r.friction, r.control, r.value, r.wall_mode, r.clamp_mode)
+    lbx, ubx = _bounds(prob, r.channel, r.friction, r.control, r.value, r.wall_modes, r.clamp_mode)
     qb = r.values.get("Q_B", 0.0)
     first = 1.0 if not (math.isfinite(qb) and qb < 0) else -1.0
     err: SensitivityError | None = None
@@ -397,7 +390,7 @@ def _on_branch(src: _State, u: float) -> _Point:
     """The equilibrium on ``src``'s branch (same pattern, modes, references) at input ``u``."""
     r = src.result
     prob = src.point.prob
-    lbx, ubx = _bounds(prob, r.channel, r.friction, r.control, u, r.wall_mode, r.clamp_mode)
+    lbx, ubx = _bounds(prob, r.channel, r.friction, r.control, u, r.wall_modes, r.clamp_mode)
     sq = square_system(prob, lbx, ubx, _input_name(r.control))
     if sq is None:
         raise SensitivityError(f"the branch '{r.label}' is not a square system")
