@@ -87,8 +87,10 @@ __all__ = [
     "shoot_like",
     "rod_state",
     "line_contact_profile",
+    "shoot_sequence",
     "VALUE_KEYS",
     "WALL_KEYS",
+    "REGION_VALUE_KEYS",
 ]
 
 RTOL, ATOL = 1e-12, 1e-13
@@ -826,3 +828,202 @@ def line_contact_profile(
     else:
         p_ax, u = sol.sol(s)[:2]
     return p_ax, model.normal_load(p_ax, u), u
+
+
+# -- sequences of contact regions -----------------------------------------------------------------------
+#: the values of one contact region (region k >= 1 carries them with the suffix _{k+1}, as the NLP)
+REGION_VALUE_KEYS: tuple[str, ...] = (
+    "s_C", "theta_C", "R_C", "T_C", "s_D", "theta_D", "R_D", "T_D", "mu", "u_C", "u_D", "S", "P_C", "P_D",
+    "q_min",
+)  # fmt: skip
+
+
+def _sfx(k: int) -> str:
+    return "" if k == 0 else f"_{k + 1}"
+
+
+class _SeqCase(NamedTuple):
+    """What selects the equations of a solve over a sequence of regions."""
+
+    clamps: tuple
+    regions: tuple  # ((Wall, "point" | "line"), ...)
+    models: tuple
+    wall_modes: tuple
+    clamp_mode: str
+    slip_refs: tuple
+
+
+def _seq_unknowns(case: _SeqCase, control: str) -> list[str]:
+    names = ["M_A", "Q_A", "dl_A" if control == "force" else "F_A"]
+    for k, ((_, kind), model, mode) in enumerate(
+        zip(case.regions, case.models, case.wall_modes, strict=True)
+    ):
+        if kind == "point":
+            own = [*model.point_unknowns, "R_C", "T_C"]
+        else:
+            own = [*model.line_unknowns, "R_D"] + (["mu"] if mode == "roll" else [])
+        names += [n + _sfx(k) for n in own]
+    if case.clamp_mode != "stick":
+        names.append("dl_B")
+    return names
+
+
+def _seq_region(fr, p, local, model, kind, mode, slip_ref, z, n, res, detail):
+    """One region of :func:`_seq_evaluate`: its residuals (appended to ``res``), values, the rod state
+    and force beyond it and the arc length where it ends."""
+    sw = model.sw
+    s_c = local["s_C"]
+    th_c = float(z[0])
+    meet = model.meet(z, local)  # r(s_C) on the wall (eq. 16-17 / 39-40), tangent to it
+    res += meet.residual
+    slip = p["dl_A"] - s_c + meet.w  # accumulated forward slip, docs/model.md
+    out = dict(s_C=s_c, theta_C=th_c, u_C=meet.u, S=slip)
+    sgn = 1 if mode == "slide+" else -1
+    if kind == "point":
+        r_c, t_c = local["R_C"], local["T_C"]
+        n = n - (sw * r_c * _nr(th_c) - t_c * _t(th_c))  # jump -f_C at C
+        out.update(R_C=r_c, T_C=t_c, mu=t_c / r_c if r_c != 0 else math.nan)
+        res.append(slip - slip_ref if mode == "roll" else t_c - sgn * fr.mu_wall * r_c)
+        return out, z, n, s_c
+    k = local["mu"] if mode == "roll" else sgn * fr.mu_wall
+    r_d = local["R_D"]
+    res.append(z[3] - meet.kappa)  # M continuous at C: M = kappa_w(u_C) (eq. 41)
+    p_cl, q_cl = -float(n @ _t(th_c)), -float(n @ _nr(th_c))
+    r_c = sw * (-meet.dkappa - q_cl)  # R_C = sw (Q_C(R) - Q_C(L)), Q_C(R) = -kappa_w' (eq. 27)
+    t_c, t_d = k * r_c, k * r_d
+    p_cr = p_cl - t_c  # eq. (28)
+    end = model.line(s_c, th_c, meet.u, p_cr, k, local, None, detail)
+    n = -(end.p_left - t_d) * _t(end.z[0]) - (-end.dkappa + sw * r_d) * _nr(end.z[0])  # eq. (36)-(38)
+    out.update(R_C=r_c, T_C=t_c, s_D=end.s, theta_D=float(end.z[0]), R_D=r_d, T_D=t_d, mu=k)
+    out.update(u_D=end.u, P_C=p_cr, P_D=end.p_left, q_min=end.q_min)
+    if mode == "roll":
+        res.append(slip - slip_ref)
+    return out, end.z, n, end.s
+
+
+def _seq_evaluate(fr: Friction, p: dict[str, float], case: _SeqCase, detail: bool = False):
+    """Shoot once over the sequence: (residuals, values)."""
+    a, b, s_b0 = case.clamps
+    v = {k: math.nan for k in VALUE_KEYS + WALL_KEYS}
+    v.update({k: p[k] for k in ("M_A", "Q_A", "F_A", "dl_A", "dl_B")})
+    s_b = s_b0 + p["dl_A"] - p["dl_B"]
+    v["s_B"] = s_b
+    n = -(p["F_A"] * _t(a.theta) + p["Q_A"] * _nr(a.theta))  # eq. (2)-(3), (23)-(24)
+    z, s0 = np.array([a.theta, a.x, a.y, p["M_A"]]), 0.0
+    res: list[float] = []
+    for k, ((_, kind), model, mode) in enumerate(
+        zip(case.regions, case.models, case.wall_modes, strict=True)
+    ):
+        sfx = _sfx(k)
+        own = ("s_C", "u_C", "R_C", "T_C", "R_D", "mu", "L_CD", "theta_D")
+        local = p if not sfx else {name: p[name + sfx] for name in own if name + sfx in p}
+        z = _integrate(z, s0, local["s_C"], n)
+        out, z, n, s0 = _seq_region(fr, p, local, model, kind, mode, case.slip_refs[k], z, n, res, detail)
+        v.update({name + sfx: val for name, val in out.items()})
+    z = _integrate(z, s0, s_b, n)
+    res += [z[1] - b.x, z[2] - b.y, z[0] - b.theta]  # eq. (13)-(15)
+    p_b, q_b = -float(n @ _t(b.theta)), float(n @ _nr(b.theta))
+    v.update(P_B=p_b, Q_B=q_b)
+    if case.clamp_mode != "stick":
+        res.append(p_b - (1 if case.clamp_mode == "slip+" else -1) * fr.mu_clamp * abs(q_b))
+    return np.array(res), v
+
+
+def _region_pair(r) -> tuple[Wall, str]:
+    """(wall, 'point' | 'line') of a region given as a pair or as an object with wall and kind."""
+    wall, kind = (r.wall, r.kind) if hasattr(r, "kind") else r
+    return Wall(getattr(wall, "value", wall)), str(getattr(kind, "value", kind))
+
+
+def shoot_sequence(
+    channel: Channel,
+    friction: Friction,
+    *,
+    regions,
+    wall_modes,
+    clamp_mode: str = "stick",
+    control: str,
+    value: float,
+    slip_refs=None,
+    dl_B_ref: float = 0.0,
+    guess: dict[str, float],
+    general: bool = False,
+) -> ShootingSolution:
+    """Solve one equilibrium with any sequence of contact regions by shooting (Liu & Chen 2012, §3).
+
+    The equations of :func:`shoot` region after region along the rod: a free segment up to each
+    region's C, the region's own contact, friction and rolling conditions, and the free segment
+    beyond it (a point: from C; a line: from D).
+
+    Parameters
+    ----------
+    regions : sequence of (wall, kind)
+        The regions in order from A: wall 'outer' or 'inner', kind 'point' or 'line' (or objects
+        with ``wall`` and ``kind`` attributes, e.g. :class:`~elastica_nlp.mechanics.patterns.Region`).
+    wall_modes : sequence of {"roll", "slide+", "slide-"}
+        Each region's friction law (as ``wall_mode`` of :func:`shoot`).
+    slip_refs : sequence of float, optional
+        Each region's rolling reference S_(b) [r_o] (default 0).
+    guess : dict[str, float]
+        Starting values with region k's keys suffixed ``_{k+1}`` for k >= 1 (e.g. an NLP result's
+        ``values``): every region's s_C (and, on a general wall, u_C; a line's s_D or L_CD) and forces.
+    clamp_mode, control, value, dl_B_ref, general
+        As for :func:`shoot`.
+
+    Returns
+    -------
+    ShootingSolution
+        Values with region k's keys (:data:`REGION_VALUE_KEYS`) suffixed ``_{k+1}`` for k >= 1.
+    """
+    channel = check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
+    check_instance("friction", friction, Friction, "e.g. Friction(mu_wall=0.5, mu_clamp=1.0)")
+    check_instance("guess", guess, dict, "values by name, e.g. an NLP result's values")
+    regs = tuple(_region_pair(r) for r in regions)
+    modes = tuple(str(getattr(m, "value", m)) for m in wall_modes)
+    for wall, kind in regs:
+        _check_args(kind, wall, modes[0] if modes else None, clamp_mode, control)
+    if len(modes) != len(regs) or any(m not in _WALL_MODES for m in modes):
+        raise ValueError(f"wall_modes must hold one of {_WALL_MODES} per region, got {wall_modes!r}")
+    refs = tuple(slip_refs) if slip_refs is not None else (0.0,) * len(regs)
+    value = check_finite("value", value, "EI/r_o^2 (force) or r_o (displacement)")
+    models = tuple(_model(channel, w, general) for w, _ in regs)
+    case = _SeqCase(_clamps(channel), regs, models, modes, clamp_mode, refs)
+    given = {k: float(g) for k, g in guess.items() if g is not None and math.isfinite(g)}
+    start = {"M_A": channel.m0, "Q_A": 0.0, "F_A": 0.0, "dl_A": 0.0, "dl_B": dl_B_ref, **given}
+    start.update({"dl_B": dl_B_ref, ("F_A" if control == "force" else "dl_A"): value})
+    for k, ((_, kind), model) in enumerate(zip(regs, models, strict=True)):
+        sfx = _sfx(k)
+        start.setdefault("T_C" + sfx, 0.0)
+        start.setdefault("mu" + sfx, 0.0)
+        if kind == "line" and isinstance(model, _GeneralWall) and "L_CD" + sfx not in start:
+            start["L_CD" + sfx] = start["s_D" + sfx] - start["s_C" + sfx]
+    names = _seq_unknowns(case, control)
+    missing = [k for k in names if k not in start]
+    if missing:
+        raise ValueError(
+            f"guess lacks {', '.join(missing)}: a sequence of regions needs a starting value of each"
+        )
+    x0 = np.array([start[k] for k in names])
+
+    def params(x: np.ndarray) -> dict[str, float]:
+        p = dict(start)
+        p.update(zip(names, map(float, x), strict=True))
+        return p
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        return _seq_evaluate(friction, params(x), case)[0]
+
+    best, best_res, msg = x0, math.inf, ""
+    for method, opts in (("hybr", {"xtol": 1e-14, "maxfev": 400 * (len(x0) + 1)}),
+                         ("lm", {"xtol": 1e-15, "ftol": 1e-15, "maxiter": 2000})):  # fmt: skip
+        sol = root(fun, x0, method=method, options=opts)
+        r = float(np.max(np.abs(fun(sol.x))))
+        r = r if math.isfinite(r) else math.inf
+        if r < best_res:
+            best, best_res, msg = sol.x, r, f"{method}: {sol.message}"
+        if best_res <= RESIDUAL_TOL:
+            break
+    _, vals = _seq_evaluate(friction, params(best), case, detail=True)
+    return ShootingSolution(
+        values=vals, success=bool(best_res <= RESIDUAL_TOL), residual=best_res, message=msg
+    )
