@@ -578,7 +578,7 @@ class Pattern:
         for k, region in enumerate(self.regions):
             window = None
             if many:
-                lo = 0.0 if k == 0 else region.law.end(region_values(v, k - 1))
+                lo = 0.0 if k == 0 else self.regions[k - 1].law.end(region_values(v, k - 1))
                 nxt = region_values(v, k + 1) if k + 1 < len(self.regions) else {}
                 hi = nxt["s_C"] if _finite(nxt, "s_C") else v["s_B"]
                 window = (lo, hi)
