@@ -274,3 +274,27 @@ def test_mesh_convergence_order_four(channel) -> None:
     slopes = np.diff(np.log(errs)) / np.diff(np.log([n * m for n, m in grids]))
     assert np.all(slopes < -3.5), (errs, slopes)
     assert math.isfinite(errs[-1])
+
+
+# -- saved states --------------------------------------------------------------------------------------
+def test_sequence_state_round_trip(state, channel) -> None:
+    """A two-region state is written as state/3 and read back bit for bit (and verified again)."""
+    import json
+
+    from elastica_nlp.mechanics.state import SEQUENCE_FORMAT, result_from_state, result_to_state
+
+    _, r = state
+    d = json.loads(json.dumps(result_to_state(r)))
+    assert d["format"] == SEQUENCE_FORMAT and "pattern" not in d
+    assert d["regions"] == [x.to_dict() for x in r.pattern.regions]
+    back = result_from_state(d, channel, FRICTIONLESS)
+    assert back.pattern == r.pattern and back.wall_modes == r.wall_modes and back.reference == r.reference
+    assert all(
+        back.values[k] == v or (math.isnan(v) and math.isnan(back.values[k])) for k, v in r.values.items()
+    )
+    bad = dict(d, wall_modes=d["wall_modes"][:1])
+    with pytest.raises(ValueError, match="one mode per region"):
+        result_from_state(bad, channel, FRICTIONLESS)
+    bad = dict(d, reference={"slip": 0.0, "dl_B": 0.0})
+    with pytest.raises(ValueError, match="slips"):
+        result_from_state(bad, channel, FRICTIONLESS)

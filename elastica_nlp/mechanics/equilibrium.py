@@ -536,6 +536,10 @@ def solve_equilibrium(
         "EI/r_o^2" if control is Control.FORCE else "r_o",
     )
     reference = check_optional("reference", reference, Reference) or Reference()
+    if len(pattern.regions) > 1 and len(reference.slips) != len(pattern.regions):
+        # one rolling reference per region (0 where none was given), as the result records it
+        slips = tuple(reference.slip_of(k) for k in range(len(pattern.regions)))
+        reference = Reference(slips=slips, dl_B=reference.dl_B)
     disc = check_optional("discretisation", discretisation, Discretisation) or Discretisation()
     opts = (
         check_optional("options", options, SolverOptions, "e.g. SolverOptions(tol=1e-10)") or SolverOptions()

@@ -13,6 +13,12 @@ references, and what it belongs to. As JSON (format ``elastica_nlp.state/2``)::
      "status": "Solve_Succeeded", "solves": [["polish", 3, "Solve_Succeeded"]],
      "x": [...], "lam_x": [...], "lam_g": [...]}
 
+A pattern of two or more contact regions is written as format ``elastica_nlp.state/3``: the same
+fields but ``pattern``, ``wall`` and ``wall_mode``, which ``regions`` (``[{"wall": "outer",
+"kind": "point"}, ...]`` in order from A) and ``wall_modes`` (one per region) replace, and a
+``reference`` of ``{"slips": [...], "dl_B": ...}`` (one rolling reference per region). Patterns of at
+most one region are still written as state/2, so their files are those of before; both are read.
+
 Floats are written with ``repr`` and so read back exactly; ``null`` in ``values`` marks a
 quantity that does not apply to the pattern. The channel carries a ``kind`` so that other
 channel shapes can be added without a new format.
@@ -40,14 +46,16 @@ from .._version import __version__
 from ..channels import Channel
 from ..files.datafile import key_difference
 from ..model.inputs import Discretisation, Friction, SolverOptions, Wall
+from .builder import region_suffix
 from .nlp import get_problem
-from .patterns import ClampMode, Contact, Control, Pattern, WallMode
+from .patterns import ClampMode, Contact, Control, Pattern, Region, WallMode
 
 if TYPE_CHECKING:
     from .equilibrium import StepResult
 
 __all__ = [
     "STATE_FORMAT",
+    "SEQUENCE_FORMAT",
     "CONVERGED",
     "state_inputs",
     "result_to_state",
@@ -56,6 +64,8 @@ __all__ = [
 ]
 
 STATE_FORMAT = "elastica_nlp.state/2"
+#: the format of a state whose pattern has two or more contact regions
+SEQUENCE_FORMAT = "elastica_nlp.state/3"
 #: Ipopt statuses of a converged solve (the verification decides whether it is an equilibrium)
 #: statuses of a converged solve: Ipopt's, and Newton's on the square system (elastica_nlp.mechanics.newton)
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Newton_Converged")
@@ -64,6 +74,10 @@ _FIELDS = (
     "format", "package_version", "inputs", "pattern", "wall", "wall_mode", "clamp_mode", "value",
     "reference", "values", "status", "solves", "x", "lam_x", "lam_g",
 )  # fmt: skip
+_SEQUENCE_FIELDS = tuple(k for k in _FIELDS if k not in ("pattern", "wall", "wall_mode")) + (
+    "regions",
+    "wall_modes",
+)
 
 
 def _a(word: str) -> str:
@@ -96,7 +110,20 @@ def _floats(v: np.ndarray | None) -> list[float]:
 
 
 def result_to_state(r: StepResult) -> dict:
-    """The state dictionary of a result (JSON-ready; floats round-trip exactly)."""
+    """The state dictionary of a result (JSON-ready; floats round-trip exactly): format state/2 for
+    a pattern of at most one region, state/3 for more."""
+    d = _state_fields(r)
+    if len(r.pattern.regions) > 1:
+        for k in ("pattern", "wall", "wall_mode"):
+            d.pop(k)
+        d["format"] = SEQUENCE_FORMAT
+        d["regions"] = [region.to_dict() for region in r.pattern.regions]
+        d["wall_modes"] = [m.value for m in r.wall_modes]
+        d["reference"] = {"slips": list(r.reference.slips), "dl_B": r.reference.dl_B}
+    return d
+
+
+def _state_fields(r: StepResult) -> dict:
     return {
         "format": STATE_FORMAT,
         "package_version": __version__,
@@ -143,10 +170,16 @@ def _number(name: str, value: object) -> float:
     return float(value)
 
 
-def _check_modes(pattern: Pattern, control: Control, wall_mode: WallMode | None, clamp_mode: ClampMode):
+def _check_modes(pattern: Pattern, control: Control, wall_mode, clamp_mode: ClampMode):
     """The friction modes :func:`~elastica_nlp.solve_equilibrium` gives a pattern and control: a wall
-    mode exactly when there is a wall contact, B stuck under force control."""
-    if (wall_mode is None) != (pattern.contact is Contact.NONE):
+    mode exactly when there is a wall contact (one per region), B stuck under force control."""
+    if isinstance(wall_mode, tuple):
+        if len(wall_mode) != len(pattern.regions) or any(m is None for m in wall_mode):
+            raise ValueError(
+                f"state has {len(wall_mode)} wall mode(s) for {len(pattern.regions)} contact regions: "
+                "each region has one"
+            )
+    elif (wall_mode is None) != (pattern.contact is Contact.NONE):
         raise ValueError(
             f"state has wall_mode {None if wall_mode is None else wall_mode.value!r} with the "
             f"{pattern.contact.value!r} pattern: a wall mode belongs to a wall contact, and only to one"
@@ -198,13 +231,15 @@ def _check_values(prob, channel: Channel, friction: Friction, reference, x: np.n
 def _check_frictionless(friction: Friction, pattern: Pattern, wall_mode, clamp_mode, v: dict) -> None:
     """Without friction the solver labels a slip by its direction (one problem for both): the label
     must be that of the solution's own slip."""
-    if pattern.contact is not Contact.NONE and friction.mu_wall == 0.0:
-        want = WallMode.SLIDE_FWD if v["d_p"] >= 0 else WallMode.SLIDE_BWD
-        if wall_mode is not want:
-            raise ValueError(
-                f"state wall_mode {wall_mode.value!r} on a frictionless wall: its slip d_p = {v['d_p']!r} "
-                f"makes it {want.value!r}"
-            )
+    if pattern.regions and friction.mu_wall == 0.0:
+        modes = wall_mode if isinstance(wall_mode, tuple) else (wall_mode,)
+        for k, (want, got) in enumerate(zip(pattern.detect_wall_modes(v, friction), modes, strict=False)):
+            if got is not want:
+                d_p = v[f"d_p{region_suffix(k)}"]
+                raise ValueError(
+                    f"state wall_mode {got.value!r} on a frictionless wall: its slip d_p{region_suffix(k)} = "
+                    f"{d_p!r} makes it {want.value!r}"
+                )
     if clamp_mode is not ClampMode.STICK and friction.mu_clamp == 0.0:
         want_c = ClampMode.SLIP_OUT if v["b_p"] - v["b_m"] >= 0 else ClampMode.SLIP_IN
         if clamp_mode is not want_c:
@@ -252,6 +287,51 @@ def json_text(value: object, n: int = 120) -> str:
     return json.dumps(value)[:n]
 
 
+def _single(d: dict) -> tuple:
+    """Pattern, wall mode and references of a state/2."""
+    from .equilibrium import Reference
+
+    contact = check_enum("state pattern", d["pattern"], Contact)
+    wall = None if d["wall"] is None else check_enum("state wall", d["wall"], Wall)
+    pattern = Pattern(contact, wall)
+    wall_mode = None if d["wall_mode"] is None else check_enum("state wall_mode", d["wall_mode"], WallMode)
+    ref = d["reference"]
+    if not isinstance(ref, dict) or set(ref) != {"slip", "dl_B"}:
+        raise ValueError(f"state field 'reference' must hold slip and dl_B, got {ref!r}")
+    reference = Reference(
+        slip=_number("reference.slip", ref["slip"]), dl_B=_number("reference.dl_B", ref["dl_B"])
+    )
+    return pattern, wall_mode, reference
+
+
+def _sequence(d: dict) -> tuple:
+    """Pattern, wall modes and references of a state/3 (two or more regions)."""
+    from .equilibrium import Reference
+
+    regions, modes, ref = d["regions"], d["wall_modes"], d["reference"]
+    ok = (
+        isinstance(regions, list)
+        and len(regions) >= 2
+        and all(isinstance(r, dict) and set(r) == {"wall", "kind"} for r in regions)
+    )
+    if not ok:
+        raise ValueError(
+            f"state field 'regions' must list two or more {{wall, kind}} objects, got {json_text(regions)}"
+        )
+    pattern = Pattern.of(
+        [Region(check_enum("state region wall", r["wall"], Wall), r["kind"]) for r in regions]
+    )
+    if not isinstance(modes, list) or len(modes) != len(regions):
+        raise ValueError(f"state field 'wall_modes' must hold one mode per region, got {json_text(modes)}")
+    wall_modes = tuple(check_enum(f"state wall_modes[{k}]", m, WallMode) for k, m in enumerate(modes))
+    if not isinstance(ref, dict) or set(ref) != {"slips", "dl_B"} or not isinstance(ref["slips"], list):
+        raise ValueError(f"state field 'reference' must hold slips (a list) and dl_B, got {json_text(ref)}")
+    if len(ref["slips"]) != len(regions):
+        raise ValueError(f"state field 'reference.slips' must hold one slip per region, got {json_text(ref)}")
+    slips = tuple(_number(f"reference.slips[{k}]", s) for k, s in enumerate(ref["slips"]))
+    return pattern, wall_modes, Reference(slips=slips, dl_B=_number("reference.dl_B", ref["dl_B"]))
+
+
 def result_from_state(
     d: object,
     channel: Channel,
@@ -282,16 +362,19 @@ def result_from_state(
         another package version, or it does not verify as an equilibrium. The message names
         what is wrong.
     """
-    from .equilibrium import Reference, _assemble
+    from .equilibrium import _assemble
 
     d = check_instance(
         "state", d, dict, f"a state saved with StepperState.to_dict(), format {STATE_FORMAT!r}"
     )
-    if d.get("format") != STATE_FORMAT:
-        raise ValueError(f"not an elastica_nlp state: format {d.get('format')!r}, expected {STATE_FORMAT!r}")
-    missing = [k for k in _FIELDS if k not in d]
+    fmt = d.get("format")
+    if fmt not in (STATE_FORMAT, SEQUENCE_FORMAT):
+        raise ValueError(
+            f"not an elastica_nlp state: format {fmt!r}, expected {STATE_FORMAT!r} or {SEQUENCE_FORMAT!r}"
+        )
+    missing = [k for k in (_FIELDS if fmt == STATE_FORMAT else _SEQUENCE_FIELDS) if k not in d]
     if missing:
-        raise ValueError(f"state lacks the field(s) {', '.join(missing)} (format {STATE_FORMAT})")
+        raise ValueError(f"state lacks the field(s) {', '.join(missing)} (format {fmt})")
     if d["package_version"] != __version__:
         raise ValueError(
             f"state written by elastica_nlp {d['package_version']!r}, this is {__version__!r}: a path "
@@ -319,18 +402,12 @@ def result_from_state(
     if not isinstance(dd, dict) or set(dd) != {"nodes", "substeps"}:
         raise ValueError(f"state field 'discretisation' must hold nodes and substeps, got {dd!r}")
     disc = Discretisation(**dd)
-    contact = check_enum("state pattern", d["pattern"], Contact)
-    wall = None if d["wall"] is None else check_enum("state wall", d["wall"], Wall)
-    pattern = Pattern(contact, wall)
-    wall_mode = None if d["wall_mode"] is None else check_enum("state wall_mode", d["wall_mode"], WallMode)
+    if fmt == STATE_FORMAT:
+        pattern, wall_mode, reference = _single(d)
+    else:
+        pattern, wall_mode, reference = _sequence(d)
     clamp_mode = check_enum("state clamp_mode", d["clamp_mode"], ClampMode)
     value = _number("value", d["value"])
-    ref = d["reference"]
-    if not isinstance(ref, dict) or set(ref) != {"slip", "dl_B"}:
-        raise ValueError(f"state field 'reference' must hold slip and dl_B, got {ref!r}")
-    reference = Reference(
-        slip=_number("reference.slip", ref["slip"]), dl_B=_number("reference.dl_B", ref["dl_B"])
-    )
     values = d["values"]
     if not isinstance(values, dict):
         raise ValueError(f"state field 'values' must be an object, got {describe(values)}")
