@@ -332,6 +332,34 @@ def _sequence(d: dict) -> tuple:
     return pattern, wall_modes, Reference(slips=slips, dl_B=_number("reference.dl_B", ref["dl_B"]))
 
 
+def _inputs(d: dict, channel: Channel, friction: Friction, control: Control | None) -> tuple:
+    """The control and discretisation of a state whose inputs must be the caller's (channel,
+    friction, and control if given)."""
+    inputs = d["inputs"]
+    if not isinstance(inputs, dict) or [k for k in _INPUT_FIELDS if k not in inputs]:
+        raise ValueError(f"state field 'inputs' must hold {', '.join(_INPUT_FIELDS)}, got {inputs!r:.120}")
+    for key, here in (("channel", channel.identity()), ("friction", friction.to_dict())):
+        if inputs[key] != here:
+            saved = inputs[key] if isinstance(inputs[key], dict) else {"value": inputs[key]}
+            if key == "channel" and saved.get("kind") != here.get("kind"):
+                there, mine = str(saved.get("kind")), str(here.get("kind"))
+                raise ValueError(
+                    f"state belongs to another channel: {_a(there)} {there} channel in the state "
+                    f"({saved.get('description', saved)}), {_a(mine)} {mine} one here"
+                )
+            raise ValueError(f"state belongs to another {key}: {describe_diff('state', saved, here)}")
+    saved_control = check_enum("state control", inputs["control"], Control)
+    if control is not None and saved_control is not control:
+        raise ValueError(
+            f"state belongs to {saved_control.value} control, this stepper uses {control.value} control"
+        )
+    dd = inputs["discretisation"]
+    if not isinstance(dd, dict) or set(dd) != {"nodes", "substeps"}:
+        raise ValueError(f"state field 'discretisation' must hold nodes and substeps, got {dd!r}")
+    disc = Discretisation(**dd)
+    return saved_control, disc
+
+
 def result_from_state(
     d: object,
     channel: Channel,
@@ -380,28 +408,7 @@ def result_from_state(
             f"state written by elastica_nlp {d['package_version']!r}, this is {__version__!r}: a path "
             "continued with another version could differ from one computed in a single run"
         )
-    inputs = d["inputs"]
-    if not isinstance(inputs, dict) or [k for k in _INPUT_FIELDS if k not in inputs]:
-        raise ValueError(f"state field 'inputs' must hold {', '.join(_INPUT_FIELDS)}, got {inputs!r:.120}")
-    for key, here in (("channel", channel.identity()), ("friction", friction.to_dict())):
-        if inputs[key] != here:
-            saved = inputs[key] if isinstance(inputs[key], dict) else {"value": inputs[key]}
-            if key == "channel" and saved.get("kind") != here.get("kind"):
-                there, mine = str(saved.get("kind")), str(here.get("kind"))
-                raise ValueError(
-                    f"state belongs to another channel: {_a(there)} {there} channel in the state "
-                    f"({saved.get('description', saved)}), {_a(mine)} {mine} one here"
-                )
-            raise ValueError(f"state belongs to another {key}: {describe_diff('state', saved, here)}")
-    saved_control = check_enum("state control", inputs["control"], Control)
-    if control is not None and saved_control is not control:
-        raise ValueError(
-            f"state belongs to {saved_control.value} control, this stepper uses {control.value} control"
-        )
-    dd = inputs["discretisation"]
-    if not isinstance(dd, dict) or set(dd) != {"nodes", "substeps"}:
-        raise ValueError(f"state field 'discretisation' must hold nodes and substeps, got {dd!r}")
-    disc = Discretisation(**dd)
+    saved_control, disc = _inputs(d, channel, friction, control)
     if fmt == STATE_FORMAT:
         pattern, wall_mode, reference = _single(d)
     else:
