@@ -785,7 +785,7 @@ def test_two_path_commands_into_one_folder(tmp_path):
     winner = _one_winner(results, out)
     listed = json.loads(results[winner][1])["files"]
     files = folder_bytes(out)
-    assert set(files) == {str(Path(f).relative_to(out)) for f in listed}
+    assert set(files) == set(listed)  # listed relative to the folder (portable results)
     info = checkpoint_info(out / "max_insertion_push.checkpoint.jsonl")
     assert info["complete"] and info["run"]["arguments"]["dF"] == float(runs[winner][2])
     again = subprocess.run(cli(*runs[winner], "--resume"), capture_output=True, text=True)
