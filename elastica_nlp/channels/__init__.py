@@ -1,8 +1,11 @@
 """Channels: the walls, clamps and reference state of the elastica's vessel (issue 8).
 
 Built in: :class:`CircularChannel` (the paper's), :class:`EllipticChannel`, :class:`CentrelineChannel`
-(a centreline and a half-width profile, from callables, an arc with a narrowing, or sampled
-points) and :class:`ParametricChannel` (a user's own walls). :func:`load_channel` reads a TOML file::
+(a centreline and a half-width profile, from callables, an arc with a narrowing, sampled points, or
+arcs and straight lines: :meth:`CentrelineChannel.from_segments`) and :class:`ParametricChannel` (a
+user's own walls). The walls are named by their side of the running direction A -> B,
+``Wall.LEFT`` and ``Wall.RIGHT`` (the same members as ``Wall.OUTER`` and ``Wall.INNER``, the names
+of the paper's circle). :func:`load_channel` reads a TOML file::
 
     kind = "elliptic"
     psi_deg = 150
@@ -18,11 +21,15 @@ from ..files.datafile import DataFileError, read_toml
 from .base import Channel, ChannelError, ClampPose, channel_from_dict
 from .circular import CircularChannel
 from .curves import CentrelineChannel, CurveChannel, EllipticChannel, ParametricChannel
+from .reference import CentrelineReference, ClampedCurve
+from .segments import SegmentPath, SegmentWall
 from .walls import ArcWall, CurveWall, Wall, WallCurve, WallGeometry
 
 __all__ = [
     "ArcWall",
     "CentrelineChannel",
+    "CentrelineReference",
+    "ClampedCurve",
     "Channel",
     "ChannelError",
     "CircularChannel",
@@ -31,6 +38,8 @@ __all__ = [
     "CurveWall",
     "EllipticChannel",
     "ParametricChannel",
+    "SegmentPath",
+    "SegmentWall",
     "Wall",
     "WallCurve",
     "WallGeometry",

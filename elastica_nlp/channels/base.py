@@ -3,12 +3,16 @@
 A channel is dimensionless (lengths / the channel's length scale, e.g. the outer radius r_o of the
 paper's circle). It supplies, in numpy and as CasADi SX expressions of its parameter vector ``p``:
 
-- the outer wall (left of the rod's running direction A -> B) and the inner wall (right), as
-  :class:`~elastica_nlp.channels.walls.WallCurve` objects;
+- the left wall of the rod's running direction A -> B (``Wall.LEFT``, the outer wall of the paper's
+  circle) and the right wall (``Wall.RIGHT``, the inner one), as
+  :class:`~elastica_nlp.channels.walls.WallCurve` objects (:meth:`Channel.wall_name` says how the
+  channel's outputs name them);
 - the clamp poses at A and B (position and tangent angle; B's angle continuous with A's along
   the reference state);
-- the reference state of the rod: the circular arc through A and B tangent to both clamps, with
-  zero internal force (so clamp B carries no load at the start), of length s_B0;
+- the reference state of the rod, of length L_ref = s_B0 (Delta_l = s_B - s_B0): where the clamp
+  directions mirror each other about the chord AB, the circular arc through A and B tangent to
+  both clamps, with zero internal force (so clamp B carries no load at the start); otherwise a
+  kinematically admissible shape between the clamps (:mod:`elastica_nlp.channels.reference`);
 - signed clearances and projections of points onto each wall.
 
 Channels with equal :meth:`Channel.family` share one built NLP; their differences are the numeric
@@ -155,7 +159,13 @@ class Channel(ABC):
     # -- walls ---------------------------------------------------------------------------------
     @abstractmethod
     def wall(self, side: Wall) -> WallCurve:
-        """The outer (left of travel) or inner (right) wall."""
+        """The left (``Wall.LEFT`` = ``Wall.OUTER``) or right (``Wall.RIGHT`` = ``Wall.INNER``) wall of
+        the running direction A -> B."""
+
+    def wall_name(self, wall: Wall) -> str:
+        """How this channel's outputs, labels and plots name ``wall``: "left" or "right" of the
+        running direction A -> B (the paper's circle and the ellipse say "outer" and "inner")."""
+        return Wall(wall).side
 
     # -- clamps and the reference state (symbolic) --------------------------------------------------
     @abstractmethod
@@ -187,8 +197,17 @@ class Channel(ABC):
         return float(_num(lambda p: [self.s_b0_sx(p)], self.p)[0])
 
     @property
+    def force_free_reference(self) -> bool:
+        """True when the reference state is the force-free arc through A and B (clamps that mirror
+        each other about AB): the rod at Delta_l = 0 carries no load, and :attr:`m0` and
+        :attr:`clamp_threshold` are known in closed form. False when it is only an admissible shape
+        (the rod at Delta_l = 0 must be computed)."""
+        return True
+
+    @property
     def m0(self) -> float:
-        """Moment of the reference arc [-] (its curvature, negative for a clockwise arc)."""
+        """Moment of the reference arc [-] (its curvature, negative for a clockwise arc); NaN where
+        the reference is not the force-free arc (:attr:`force_free_reference`)."""
         a, b = self.clamp_a, self.clamp_b
         return (b.theta - a.theta) / self.s_b0
 
@@ -199,14 +218,20 @@ class Channel(ABC):
         With mirror-symmetric clamps the force in the free rod is parallel to AB (docs/model.md,
         "Reference state and clamp threshold"), so the ratio is the cotangent of the angle between
         clamp B's axis and the chord AB: cot(psi/2) on the paper's circle (Liu & Chen 2012,
-        Figs 9-11).
+        Figs 9-11). NaN where the reference is not the force-free arc (not known in closed form).
         """
         a, b = self.clamp_a, self.clamp_b
         chord = math.atan2(b.y - a.y, b.x - a.x)
         return 1.0 / math.tan(abs(b.theta - chord))
 
+    @property
+    def reference_description(self) -> str:
+        """What the reference rod is, for messages."""
+        return "the arc through A and B tangent to both clamps"
+
     def reference_shape(self, s) -> np.ndarray:
-        """The reference arc (theta, x, y, M) at arc lengths ``s``, shape (4, len(s))."""
+        """The reference rod (theta, x, y, M) at arc lengths ``s``, shape (4, len(s)): here the
+        force-free arc through A and B."""
         s = np.asarray(s, dtype=float)
         a = self.clamp_a
         m0 = self.m0
@@ -323,34 +348,54 @@ class Channel(ABC):
     def check(self) -> None:
         """Raise :class:`ChannelError` if the walls cross or fold, a clamp lies outside the channel,
         or the reference rod leaves it."""
+        self._check_walls()
+        self._check_clamps()
+        self._check_reference()
+
+    def _check_walls(self) -> None:
         outer, inner = (self.wall(w).sample(self.p, 1201) for w in (Wall.OUTER, Wall.INNER))
         for g, w in ((outer, Wall.OUTER), (inner, Wall.INNER)):
             if not np.all(np.isfinite(g.point)) or not np.all(g.speed > 0):
                 raise ChannelError(
-                    f"the {w.value} wall is not a regular curve (non-finite point or zero speed)"
+                    f"the {self.wall_name(w)} wall is not a regular curve (non-finite point or zero speed)"
                 )
             if _self_intersects(g.point):
-                raise ChannelError(f"the {w.value} wall intersects itself")
+                raise ChannelError(f"the {self.wall_name(w)} wall intersects itself")
         if _polylines_cross(outer.point, inner.point):
-            raise ChannelError("the outer and the inner wall cross each other")
+            raise ChannelError(
+                f"the {self.wall_name(Wall.OUTER)} and the {self.wall_name(Wall.INNER)} wall cross each other"
+            )
+
+    def _check_clamps(self) -> None:
         for name, c in (("A", self.clamp_a), ("B", self.clamp_b)):
             for w in (Wall.OUTER, Wall.INNER):
                 gap = float(self.clearance(c.x, c.y, w))
                 if not gap > 0:
                     raise ChannelError(
                         f"clamp {name} at ({c.x:.6g}, {c.y:.6g}) lies outside the channel "
-                        f"(clearance to the {w.value} wall {gap:.3g})"
+                        f"(clearance to the {self.wall_name(w)} wall {gap:.3g})"
                     )
+
+    def _reference_exit(self) -> tuple[Wall, float, float] | None:
+        """(wall, s, clearance) where the reference rod (401 samples) comes closest to leaving the
+        channel through a wall it leaves, or None if it stays inside."""
         s = np.linspace(0.0, self.s_b0, 401)
         st = self.reference_shape(s)
         for w in (Wall.OUTER, Wall.INNER):
             gap = self.clearance(st[1], st[2], w)
             k = int(np.argmin(gap))
             if not gap[k] > 0:
-                raise ChannelError(
-                    f"the reference rod (the arc through A and B tangent to both clamps) leaves the channel "
-                    f"through the {w.value} wall at s = {s[k]:.4g} (clearance {gap[k]:.3g})"
-                )
+                return w, float(s[k]), float(gap[k])
+        return None
+
+    def _check_reference(self) -> None:
+        out = self._reference_exit()
+        if out is not None:
+            w, s, gap = out
+            raise ChannelError(
+                f"the reference rod ({self.reference_description}) leaves the channel "
+                f"through the {self.wall_name(w)} wall at s = {s:.4g} (clearance {gap:.3g})"
+            )
 
     def check_discretisation(self, nodes: int) -> None:
         """Raise :class:`ChannelError` if a wall turns by more than 0.25 rad within one shooting
@@ -362,7 +407,8 @@ class Channel(ABC):
             if kmax * h > 0.25:
                 need = math.ceil(self.s_b0 * kmax / 0.25)
                 raise ChannelError(
-                    f"the {w.value} wall is too sharply curved for {nodes} shooting intervals per segment "
+                    f"the {self.wall_name(w)} wall is too sharply curved for {nodes} shooting intervals "
+                    "per segment "
                     f"(|kappa_w| up to {kmax:.3g}; the wall turns {kmax * h:.2f} rad within one interval "
                     f"of length {h:.3g}); use at least {need} nodes"
                 )

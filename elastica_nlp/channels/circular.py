@@ -112,6 +112,10 @@ class CircularChannel(Channel):
     def wall(self, side: Wall):
         return _OUTER if Wall(side) is Wall.OUTER else _INNER
 
+    def wall_name(self, wall: Wall) -> str:
+        """The paper's names, "outer" or "inner" (its left wall is the outer one)."""
+        return Wall(wall).value
+
     def clamps_sx(self, p) -> tuple:
         psi, eta = p[0], p[1]
         return (0, 0, psi / 2, (1 + eta) * ca.sin(psi / 2), 0, -psi / 2)

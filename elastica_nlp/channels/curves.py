@@ -1,9 +1,12 @@
 """Channels of general shape: the elliptic bend, a centreline with a width profile, user walls.
 
 All of them are :class:`CurveChannel` objects: two :class:`~elastica_nlp.channels.walls.CurveWall`
-walls written in CasADi-compatible math, and clamp poses. The reference state is the force-free
-circular arc through A and B tangent to both clamps, which exists when the clamp directions are
-mirror images about the chord AB (checked on construction).
+walls written in CasADi-compatible math, and clamp poses in any position and direction inside the
+channel. The reference state (the rod at Delta_l = 0, of length L_ref = s_B0) is the force-free
+circular arc through A and B tangent to both clamps where the clamp directions are mirror images
+about the chord AB and that arc stays inside the channel; otherwise the centreline (a centreline
+channel: L_ref its length) or a curve of a length the user gives (:class:`ParametricChannel`),
+tangent to both clamps (:mod:`elastica_nlp.channels.reference`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,10 @@ import numpy as np
 from .._validate import check_finite
 from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
-from .fields import check_keys, number, pairs, table
+from .fields import check_keys, number, pairs, segment_list, start_pose, table
+from .reference import CentrelineReference, ClampedCurve, ReferenceCurve
+from .segments import NARROWING_UNITS as _SEGMENT_NARROWING_UNITS
+from .segments import SegmentPath
 from .walls import CurveWall, Wall
 
 __all__ = ["CurveChannel", "EllipticChannel", "CentrelineChannel", "ParametricChannel"]
@@ -43,21 +49,91 @@ class CurveChannel(Channel):
     """
 
     parameter_names: tuple[str, ...] = ()
+    _reference: ReferenceCurve | None = None
 
-    def _finish(self) -> None:
+    def _finish(
+        self,
+        centreline: Callable[[], ReferenceCurve] | None = None,
+        *,
+        reference_length: float | None = None,
+    ) -> None:
+        """Settle the reference rod and check the channel (walls, clamps, the reference inside).
+
+        The reference is the force-free arc through A and B tangent to both clamps where the clamp
+        directions mirror each other about AB (within :data:`SYMMETRY_TOL`) and the arc stays inside
+        the channel: L_ref is its length and B's angle the arc's (today's channels keep their
+        Delta_l bit for bit). Otherwise it is ``centreline()`` (L_ref its length, B's angle
+        continuous along it), or for a channel without a centreline the curve of length
+        ``reference_length`` (:class:`~elastica_nlp.channels.reference.ClampedCurve`).
+        """
         a, b = self._a, self._b
         theta_b, length = _arc_through(a, b.x, b.y)
         mismatch = math.remainder(b.theta - theta_b, 2 * math.pi)
-        if abs(mismatch) > SYMMETRY_TOL:
+        self._reference = None
+        self._check_walls()
+        self._check_clamps()
+        if abs(mismatch) <= SYMMETRY_TOL:
+            self._b = ClampPose(b.x, b.y, theta_b)
+            self._s_b0 = length
+            if self._reference_exit() is None:
+                if reference_length is not None:
+                    raise ChannelError(
+                        "the clamp directions mirror each other about the chord AB and the force-free arc "
+                        f"through A and B stays inside the channel: L_ref is its length {length:.12g}; "
+                        f"leave out reference_length (got {reference_length!r})"
+                    )
+                return
+            if centreline is None and reference_length is None:
+                self._check_reference()  # the arc leaves the channel: say where
+        if centreline is not None:
+            ref = centreline()
+        elif reference_length is not None:
+            ref = ClampedCurve(a, ClampPose(b.x, b.y, theta_b + mismatch), reference_length)
+        else:
             raise ChannelError(
-                "the clamp directions at A and B must be mirror images about the chord AB, so that the "
-                "force-free reference state (the circular arc through A and B tangent to both clamps) "
-                f"exists; clamp B's direction differs from that arc's by {mismatch:.3g} rad "
-                f"(A: theta = {a.theta:.6g}, B: theta = {b.theta:.6g}, arc at B: {theta_b:.6g})"
+                "the clamp directions at A and B are not mirror images about the chord AB, so no force-free "
+                "arc joins the clamps and the rod's length at Delta_l = 0 is not known: give "
+                "reference_length=L_ref; clamp B's direction differs from the mirrored one by "
+                f"{mismatch:.3g} rad (A: theta = {a.theta:.6g}, B: theta = {b.theta:.6g}, "
+                f"mirrored: {theta_b:.6g})"
             )
-        self._b = ClampPose(b.x, b.y, theta_b)
-        self._s_b0 = length
-        self.check()
+        self._reference = ref
+        self._b = ClampPose(b.x, b.y, ref.theta_b)
+        self._s_b0 = ref.length
+        try:
+            self._check_reference()
+        except ChannelError as exc:
+            if centreline is not None:
+                raise
+            raise ChannelError(
+                f"{exc}; give another reference_length, or describe the channel by its centreline "
+                "(CentrelineChannel), whose reference rod is the centreline"
+            ) from None
+
+    @property
+    def force_free_reference(self) -> bool:
+        return self._reference is None
+
+    @property
+    def m0(self) -> float:
+        return super().m0 if self._reference is None else math.nan
+
+    @property
+    def clamp_threshold(self) -> float:
+        return super().clamp_threshold if self._reference is None else math.nan
+
+    @property
+    def reference_description(self) -> str:
+        if self._reference is None:
+            return super().reference_description
+        return f"{self._reference.description}, of length {self._reference.length:.6g}"
+
+    def reference_shape(self, s) -> np.ndarray:
+        """The reference rod (theta, x, y, M) at arc lengths ``s``, shape (4, len(s)): the force-free
+        arc, or the centreline or clamped curve (straight beyond its ends)."""
+        if self._reference is None:
+            return super().reference_shape(s)
+        return self._reference.shape(s)
 
     def parameters(self) -> tuple[float, ...]:
         return ()
@@ -163,6 +239,10 @@ class EllipticChannel(CurveChannel):
             number("aspect", d.get("aspect", 1.0), "dimensionless, vertical/horizontal semi-axis"),
         )
 
+    def wall_name(self, wall: Wall) -> str:
+        """The names of the paper's circle, "outer" or "inner"."""
+        return Wall(wall).value
+
     def __repr__(self) -> str:
         return f"EllipticChannel(psi_deg={self.psi_deg!r}, eta={self.eta!r}, aspect={self.aspect!r})"
 
@@ -194,11 +274,15 @@ class CentrelineChannel(CurveChannel):
     ----------
     centreline : callable
         ``c(u) -> (x, y)`` in CasADi-compatible math, u increasing from A to B. See also
-        :meth:`from_points` (sampled points, smoothing spline) and :meth:`arc` (a circular bend).
+        :meth:`from_points` (sampled points, smoothing spline), :meth:`arc` (a circular bend) and
+        :meth:`from_segments` (arcs and straight lines).
     half_width : float or callable
         Half the channel width [-], constant or ``h(u)`` in CasADi-compatible math.
     u_range : (float, float)
-        Parameter interval; the clamps sit on the centreline at its ends.
+        Parameter interval; the clamps sit on the centreline at its ends, tangent to it. Where
+        their directions mirror each other about the chord AB the reference rod is the force-free
+        arc through them (if it stays inside the channel), otherwise the centreline, and L_ref its
+        length.
     description : dict, optional
         What :meth:`to_dict` returns (set by the constructors that can be saved to TOML).
     """
@@ -226,7 +310,7 @@ class CentrelineChannel(CurveChannel):
         c = _centreline_function(centreline)
         self._a = _pose(c, u0)
         self._b = _pose(c, u1)
-        self._finish()
+        self._finish(lambda: CentrelineReference(centreline, (u0, u1)))
 
     def _check_offsets(self, u0: float, u1: float) -> None:
         """Half-width x centreline curvature must stay below 1 on the concave side (else the offset
@@ -245,7 +329,7 @@ class CentrelineChannel(CurveChannel):
         fold = hv * np.abs(kv)
         k = int(np.argmax(fold))
         if fold[k] >= 1.0:
-            side = "inner" if kv[k] < 0 else "outer"
+            side = self.wall_name(Wall.RIGHT if kv[k] < 0 else Wall.LEFT)
             raise ChannelError(
                 f"the {side} wall folds: half-width x centreline curvature = {fold[k]:.3g} >= 1 "
                 f"at u = {us[k]:.4g} "
@@ -302,6 +386,9 @@ class CentrelineChannel(CurveChannel):
     ) -> CentrelineChannel:
         """A centreline through sampled points (in order from A to B), as a quintic smoothing spline.
 
+        The clamps sit at its ends, tangent to it, in any directions: where they are not mirror
+        images about the chord AB the reference rod is the centreline and L_ref its length.
+
         Parameters
         ----------
         points : (n, 2) array
@@ -352,21 +439,118 @@ class CentrelineChannel(CurveChannel):
             desc["half_width"] = prof.tolist()
         return cls(centre, h, (0.0, 1.0), description=desc)
 
+    @classmethod
+    def from_segments(
+        cls,
+        start: Sequence[float],
+        segments: Sequence[Mapping],
+        half_width: float | Sequence[Sequence[float]],
+        *,
+        narrowing: Mapping | None = None,
+    ) -> CentrelineChannel:
+        """A centreline of circular arcs and straight lines joined with a common tangent (issue 16).
+
+        The clamps sit at the two ends of the centreline, tangent to it: A at ``start``, B where the
+        last segment ends, its direction the heading plus the sum of the turns. The walls are the
+        exact offsets of the arcs and lines (arcs and lines for a constant half-width; see
+        :mod:`elastica_nlp.channels.segments`), parametrised by the centreline's arc length u;
+        ``wall(side).junctions()`` gives the u where their curvature jumps. L_ref is the
+        centreline's length where the clamps do not mirror each other about AB (an S-bend), the
+        force-free arc's where they do and it stays inside the channel (a single arc: the same).
+
+        Parameters
+        ----------
+        start : (x, y, heading_deg)
+            Clamp A [-, -] and the centreline's direction there [deg].
+        segments : sequence of dict
+            ``{"radius": R, "turn_deg": t}``: an arc of radius R [-] turning by t [deg] (t > 0
+            counter-clockwise, t < 0 clockwise, 0 < |t| < 360); ``{"length": L}``: a straight line [-].
+            At most :data:`~elastica_nlp.channels.fields.MAX_SEGMENTS`.
+        half_width : float or sequence of (t, h)
+            Half the channel's width [-], or a profile of (t, h) pairs with t the fraction of the
+            centreline's length, increasing from 0 to 1 (a cubic spline through them).
+        narrowing : dict, optional
+            A Gaussian narrowing ``{"at", "depth", "length"}``: the half-width times
+            1 - depth exp(-((u / L_c - at) / length)^2), where ``at`` in [0, 1] (the centre) and
+            ``length`` > 0 (the width) are fractions of the centreline's length L_c and ``depth``
+            in [0, 1) is the fraction of the half-width removed at the centre. (On
+            :meth:`arc` they keep their meaning there: fractions of psi/2 and radians.)
+
+        Raises
+        ------
+        ChannelError
+            A value of the wrong type or out of range, walls that fold (half-width x curvature
+            >= 1) or cross, with one line naming the key or the segment.
+
+        Examples
+        --------
+        The S-bend of issue 16:
+
+        >>> s = CentrelineChannel.from_segments(
+        ...     start=(0, 0, 60),
+        ...     segments=[{"radius": 1.5, "turn_deg": -60}, {"radius": 1.2, "turn_deg": 120}],
+        ...     half_width=0.1,
+        ... )
+        >>> round(s.s_b0, 6), round(math.degrees(s.clamp_b.theta), 6)
+        (4.08407, 120.0)
+        """
+        path = SegmentPath(start, segments, half_width, narrowing=narrowing)
+        ch = cls.__new__(cls)
+        ch._description = path.to_dict()
+        ch._centreline = path.centreline_sx
+        ch._half_width = path.half_width_sx
+        ch._outer, ch._inner = path.wall(Wall.LEFT), path.wall(Wall.RIGHT)
+        ch._a, ch._b = path.clamp_a, path.clamp_b
+        ch._finish(lambda: path)
+        return ch
+
     def to_dict(self) -> dict:
         if self._description is None:
             raise ChannelError(
                 "this centreline channel was built from Python callables and cannot be written to a file; "
-                "use CentrelineChannel.arc or CentrelineChannel.from_points for a channel that can"
+                "use CentrelineChannel.arc, from_points or from_segments for a channel that can"
             )
         return dict(self._description)
+
+    def save_toml(self, path) -> None:
+        """Write :meth:`to_dict` as a TOML file (atomically); a centreline of segments in the form of
+        docs/guide.md, "Channels": ``[start]`` and one ``[[segments]]`` table per segment."""
+        d = self.to_dict()
+        if "segments" not in d:
+            return super().save_toml(path)
+        import tomli_w
+
+        from ..files.io import atomic_write_text
+
+        head = {k: v for k, v in d.items() if k not in ("start", "segments", "narrowing")}
+        parts = [tomli_w.dumps(head), "[start]\n" + tomli_w.dumps(d["start"])]
+        parts += ["[[segments]]\n" + tomli_w.dumps(seg) for seg in d["segments"]]
+        if "narrowing" in d:
+            parts.append("[narrowing]\n" + tomli_w.dumps(d["narrowing"]))
+        atomic_write_text(path, "".join(parts))
 
     @classmethod
     def from_dict(cls, d: dict) -> CentrelineChannel:
         """Build from :meth:`to_dict`'s description: ``arc = {psi_deg, radius}``, ``half_width``
         and an optional ``narrowing = {at, depth, length}`` (:meth:`arc`), or ``points`` (n pairs
         [x, y]), ``half_width`` (a number or pairs [t, h]) and an optional ``smoothing``
-        (:meth:`from_points`). The types and shapes are checked here (:mod:`.fields`), the values
+        (:meth:`from_points`), or ``start = {x, y, heading_deg}``, ``segments`` (a list of tables
+        {radius, turn_deg} or {length}), ``half_width`` and an optional ``narrowing``
+        (:meth:`from_segments`). The types and shapes are checked here (:mod:`.fields`), the values
         by the constructors."""
+        if "segments" in d or "start" in d:
+            check_keys(d, "centreline", required={"start", "segments", "half_width"}, optional={"narrowing"})
+            narrowing = d.get("narrowing")
+            if narrowing is not None:
+                n = table("narrowing", narrowing, ("at", "depth", "length"))
+                units = _SEGMENT_NARROWING_UNITS
+                narrowing = {k: number(f"narrowing.{k}", n[k], u) for k, u in units.items()}
+            return cls.from_segments(
+                start_pose(d["start"]),
+                segment_list(d["segments"]),
+                _half_width_field(d["half_width"], "fraction of the centreline's length, dimensionless"),
+                narrowing=narrowing,
+            )
         if "arc" in d:
             check_keys(d, "centreline", required={"arc", "half_width"}, optional={"narrowing"})
             arc = table("centreline 'arc'", d["arc"], ("psi_deg", "radius"))
@@ -382,18 +566,19 @@ class CentrelineChannel(CurveChannel):
             )
         check_keys(d, "centreline", required={"points", "half_width"}, optional={"smoothing"})
         points = pairs("points", d["points"], "x, y", "dimensionless", least=6)
-        h = d["half_width"]
-        if isinstance(h, (str, bytes, Mapping)) or not isinstance(h, (Sequence, np.ndarray)):
-            half_width: float | list[list[float]] = number("half_width", h, "dimensionless")
-        else:
-            half_width = pairs(
-                "half_width", h, "t, h", "fraction of the chord, dimensionless", least=2
-            ).tolist()
+        half_width = _half_width_field(d["half_width"], "fraction of the chord, dimensionless")
         smoothing = number("smoothing", d.get("smoothing", 0.0), "dimensionless, of splprep")
         return cls.from_points(points, half_width, smoothing=smoothing)
 
     @property
     def label(self) -> str:
+        if self._description and "segments" in self._description:
+            n = len(self._description["segments"])
+            s = f"centreline of {n} segment{'s' if n > 1 else ''}, length {self.s_b0:.4g}"
+            if "narrowing" in self._description:
+                nw = self._description["narrowing"]
+                s += f", narrowing {100 * nw['depth']:g}% at {nw['at']:g}"
+            return s
         if self._description and "arc" in self._description:
             a = self._description["arc"]
             s = f"centreline arc, psi = {a['psi_deg']:g} deg, radius = {a['radius']:g}"
@@ -416,7 +601,14 @@ class ParametricChannel(CurveChannel):
     outer_range, inner_range : (float, float)
         Parameter intervals of the walls.
     clamp_a, clamp_b : (x, y, theta)
-        Clamp poses [-, -, rad]; theta is the direction of travel (B's must mirror A's about AB).
+        Clamp poses [-, -, rad], anywhere inside the channel; theta is the direction of travel.
+    reference_length : float, optional
+        L_ref [-], the rod's length at Delta_l = 0, above the chord |AB|. Required when B's
+        direction is not the mirror image of A's about AB (or the force-free arc through them
+        leaves the channel): the reference rod is then the curve of this length tangent to both
+        clamps of :class:`~elastica_nlp.channels.reference.ClampedCurve`, and :attr:`m0` and
+        :attr:`clamp_threshold` are NaN (not known in closed form). Refused where the force-free
+        arc is the reference (its length is L_ref).
 
     See docs/guide.md, "Channels" for a worked example.
     """
@@ -431,12 +623,16 @@ class ParametricChannel(CurveChannel):
         inner_range: tuple[float, float],
         clamp_a: tuple[float, float, float],
         clamp_b: tuple[float, float, float],
+        *,
+        reference_length: float | None = None,
     ) -> None:
         self._outer = CurveWall(lambda u, p: outer(u), outer_range, Wall.OUTER)
         self._inner = CurveWall(lambda u, p: inner(u), inner_range, Wall.INNER)
         self._a = ClampPose(*(check_finite(f"clamp_a[{i}]", v) for i, v in enumerate(clamp_a)))
         self._b = ClampPose(*(check_finite(f"clamp_b[{i}]", v) for i, v in enumerate(clamp_b)))
-        self._finish()
+        if reference_length is not None:
+            reference_length = check_finite("reference_length", reference_length, "dimensionless")
+        self._finish(reference_length=reference_length)
 
     def to_dict(self) -> dict:
         raise ChannelError(
@@ -456,6 +652,13 @@ class ParametricChannel(CurveChannel):
 
 
 # -- helpers ---------------------------------------------------------------------------------------
+def _half_width_field(h: object, along: str) -> float | list[list[float]]:
+    """A description's ``half_width``: a number, or a list of [t, h] pairs (``along`` names t's unit)."""
+    if isinstance(h, (str, bytes, Mapping)) or not isinstance(h, (Sequence, np.ndarray)):
+        return number("half_width", h, "dimensionless")
+    return pairs("half_width", h, "t, h", along, least=2).tolist()
+
+
 def _as_callable(h: float | Callable, name: str) -> Callable:
     if callable(h):
         return h

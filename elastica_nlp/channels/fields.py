@@ -17,11 +17,14 @@ import numpy as np
 from .._validate import check_finite, describe, shown_key
 from .base import ChannelError
 
-__all__ = ["MAX_ROWS", "check_keys", "number", "pairs", "table"]
+__all__ = ["MAX_ROWS", "MAX_SEGMENTS", "check_keys", "number", "pairs", "segment_list", "start_pose", "table"]
 
 #: most rows a list of pairs (``points``, a ``half_width`` profile) may have in a description: a
 #: centreline sampled every 0.1 % of its length needs a thousand
 MAX_ROWS = 10_000
+
+#: most segments a centreline may have (each adds a branch to every wall expression of the NLP)
+MAX_SEGMENTS = 200
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
 
@@ -80,3 +83,45 @@ def pairs(name: str, value: object, columns: str, unit: str, *, least: int) -> n
             )
         out[i] = [number(f"{name}[{i}][{j}]", v, unit) for j, v in enumerate(row)]
     return out
+
+
+def start_pose(value: object) -> tuple[float, float, float]:
+    """``start`` as (x, y, heading_deg) floats: the TOML table {x, y, heading_deg}, or a sequence
+    of three numbers (the Python form)."""
+    keys, units = ("x", "y", "heading_deg"), ("dimensionless", "dimensionless", "deg")
+    if isinstance(value, Mapping):
+        t = table("start", value, keys)
+        x, y, h = (number(f"start.{k}", t[k], u) for k, u in zip(keys, units, strict=True))
+        return x, y, h
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != 3:
+        raise ChannelError(
+            f"start must be (x, y, heading_deg) [-, -, deg] or a table of them, got {describe(value)}"
+        )
+    x, y, h = (number(f"start[{i}]", v, u) for i, (v, u) in enumerate(zip(value, units, strict=True)))
+    return x, y, h
+
+
+def _segment(k: int, seg: object) -> dict[str, float]:
+    name = f"segments[{k}]"
+    want = f"{name} must be a table with radius and turn_deg (an arc) or with length (a straight line)"
+    if not isinstance(seg, Mapping):
+        raise ChannelError(f"{want}, got {describe(seg)}")
+    if set(seg) == {"length"}:
+        return {"length": number(f"{name}.length", seg["length"], "dimensionless")}
+    if set(seg) != {"radius", "turn_deg"}:
+        raise ChannelError(f"{want}, got keys {_listing(seg) or 'none'}")
+    return {
+        "radius": number(f"{name}.radius", seg["radius"], "dimensionless"),
+        "turn_deg": number(f"{name}.turn_deg", seg["turn_deg"], "deg, > 0 counter-clockwise"),
+    }
+
+
+def segment_list(value: object) -> list[dict[str, float]]:
+    """``segments`` as a list of 1 to :data:`MAX_SEGMENTS` tables of floats, each {radius, turn_deg}
+    or {length}."""
+    what = "a list of tables {radius, turn_deg} or {length}"
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise ChannelError(f"segments must be {what}, got {describe(value)}")
+    if not 1 <= len(value) <= MAX_SEGMENTS:
+        raise ChannelError(f"segments must be {what}, 1 to {MAX_SEGMENTS} of them, got {len(value)}")
+    return [_segment(k, seg) for k, seg in enumerate(value)]

@@ -43,15 +43,49 @@ __all__ = [
 
 
 class Wall(str, Enum):
-    """Channel wall. ``eps`` is the sign of the wall's push along the rod's right normal."""
+    """Channel wall, by its side of the rod's running direction A -> B. ``eps`` is the sign of the
+    wall's push along the rod's right normal.
+
+    ``LEFT`` and ``RIGHT`` are aliases of ``OUTER`` and ``INNER`` (the same members: on the paper's
+    circle the left wall is the outer one), so that a general channel's walls can be named by side
+    while saved states keep the values "outer" and "inner" (:meth:`from_name` reads either name).
+    :meth:`Channel.wall_name <elastica_nlp.channels.Channel.wall_name>` gives the name a channel's
+    outputs use.
+    """
 
     OUTER = "outer"
     INNER = "inner"
+    LEFT = "outer"
+    RIGHT = "inner"
 
     @property
     def eps(self) -> int:
         return 1 if self is Wall.OUTER else -1
 
+    @property
+    def side(self) -> str:
+        """The side of the running direction: "left" (the outer wall) or "right" (the inner wall)."""
+        return "left" if self is Wall.OUTER else "right"
+
+    @classmethod
+    def from_name(cls, name: object) -> Wall:
+        """The wall called ``name``: "left" or "outer", "right" or "inner" (a :class:`Wall` as itself).
+        ``Wall(name)`` takes only the stored values "outer" and "inner".
+
+        Raises
+        ------
+        ValueError
+            ``name`` is none of these (one line naming what was received).
+        """
+        if isinstance(name, Wall):
+            return name
+        wall = _WALL_NAMES.get(name) if isinstance(name, str) else None
+        if wall is None:
+            raise ValueError(f"wall must be 'left', 'right', 'outer' or 'inner', got {describe(name)}")
+        return wall
+
+
+_WALL_NAMES = {"outer": Wall.OUTER, "left": Wall.OUTER, "inner": Wall.INNER, "right": Wall.INNER}
 
 #: Gauss-Legendre nodes of the wall arc-length quadrature (exponentially accurate for analytic walls).
 GL_NODES = 24
@@ -129,6 +163,14 @@ class WallCurve(ABC):
     def sample(self, p, n: int = 801) -> WallGeometry:
         """The wall on ``n`` parameter values spanning its range."""
         return self.geometry(np.linspace(*self.u_range_for(p), n), p)
+
+    def junctions(self) -> tuple[float, ...]:
+        """Wall parameters inside the wall's range where its curvature jumps (in increasing order).
+
+        A line contact cannot cross them: the rod's moment M is continuous, the wall's curvature
+        is not, so the rod leaves the wall there. None on a smooth wall (this default).
+        """
+        return ()
 
     # -- a line contact on this wall (used by elastica_nlp.mechanics.patterns.LineContact) ------------------
     @abstractmethod

@@ -388,9 +388,11 @@ def _print_max_insertion(
     print(_header(f"Delta_l_max^({sup}) ({direction})", channel, friction))
     if d["outcome"] == "slips_at_once":
         cot = channel.clamp_threshold
+        # a threshold not known in closed form (NaN: clamps that do not mirror each other) is not shown
+        below = f" < the clamp threshold {cot:.4f}" if math.isfinite(cot) else " < the start's |P_B|/|Q_B|"
         print(
             f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
-            f"(mu_clamp = {friction.mu_clamp:g} < the clamp threshold {cot:.4f}"
+            f"(mu_clamp = {friction.mu_clamp:g}{below}"
             f"{', cot(psi/2)' if isinstance(channel, CircularChannel) else ''})"
         )
     elif d["outcome"] == "holds":

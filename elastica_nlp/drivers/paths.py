@@ -270,6 +270,13 @@ def _outcome(loaded: Loaded, channel: Channel, friction: Friction) -> tuple[str,
         return "holds", f"clamp B holds at every force: {loaded.verdict.reason}"  # type: ignore[union-attr]
     if abs(loaded.state.result.values["F_A"]) <= 1e-6:
         cot = channel.clamp_threshold
+        if not math.isfinite(cot):  # no closed form (Channel.force_free_reference): the state's own ratio
+            v = loaded.state.result.values
+            ratio = abs(v["P_B"]) / abs(v["Q_B"]) if v["Q_B"] != 0 else math.inf
+            return "slips_at_once", (
+                f"clamp B slips at once, before the rod deforms: its |P_B|/|Q_B| = {ratio:.6g} "
+                f"> mu_B = {friction.mu_clamp:.6g}"
+            )
         what = "cot(psi/2)" if isinstance(channel, CircularChannel) else "the clamp threshold"
         return "slips_at_once", (
             f"clamp B slips at once, before the rod deforms: the free rod has |P_B|/|Q_B| = {what} "

@@ -86,9 +86,12 @@ class Guess:
 
 
 def arc_guess(channel: Channel) -> Guess:
-    """The channel's reference state (the force-free arc through A and B) as a guess."""
+    """The channel's reference state (the force-free arc through A and B, or the admissible
+    reference rod where the clamps do not mirror each other) as a guess."""
     check_instance("channel", channel, Channel, "e.g. CircularChannel.from_degrees(150, 0.8)")
     m0 = channel.m0
+    if not math.isfinite(m0):  # no closed form (Channel.force_free_reference): the reference rod's M at A
+        m0 = float(channel.reference_shape(np.zeros(1))[3, 0])
     vals = {"M_A": m0, "Q_A": 0.0, "F_A": 0.0, "dl_A": 0.0, "dl_B": 0.0, "s_B": channel.s_b0}
     return Guess(vals, channel.reference_shape)
 
@@ -457,11 +460,11 @@ def solve_equilibrium(
     if math.isfinite(qb) and abs(qb) > 1e-9:
         sgnQB = math.copysign(1.0, qb)
     else:
-        # the free symmetric rod has Q_B = F_A tan|theta_B - chord| (docs/model.md, "Clamp B friction")
-        sgnQB = math.copysign(
-            1.0,
-            (value if control is Control.FORCE else gvals.get("F_A", 1.0)) / channel.clamp_threshold or 1.0,
-        )
+        # the free symmetric rod has Q_B = F_A tan|theta_B - chord| (docs/model.md, "Clamp B friction");
+        # without that closed form (clamps that do not mirror each other) the sign of F_A
+        threshold = channel.clamp_threshold
+        f_a = value if control is Control.FORCE else gvals.get("F_A", 1.0)
+        sgnQB = math.copysign(1.0, (f_a / threshold if math.isfinite(threshold) else f_a) or 1.0)
 
     pvals = {
         "mu_l": friction.mu_wall,

@@ -478,7 +478,9 @@ def _defaults(ch: Channel, fr: Friction, case: _Case, f_a: float, given: dict) -
     rho = case.model.rho if isinstance(case.model, _ClosedFormCircle) else 1.0
     sign = {"slide+": 1.0, "slide-": -1.0}.get(case.wall_mode or "", 0.0)
     r_c = given.get("R_C", 0.1)
-    d = dict(M_A=ch.m0, Q_A=f_a * math.tan(a.theta - chord), F_A=0.0, dl_A=0.0, R_C=r_c, R_D=0.5 * r_c)
+    # M_A: the reference arc's moment, or where it has no closed form the reference rod's at A
+    m_a = ch.m0 if math.isfinite(ch.m0) else float(ch.reference_shape(np.zeros(1))[3, 0])
+    d = dict(M_A=m_a, Q_A=f_a * math.tan(a.theta - chord), F_A=0.0, dl_A=0.0, R_C=r_c, R_D=0.5 * r_c)
     d.update(T_C=sign * fr.mu_wall * r_c, mu=sign * fr.mu_wall)
     d["s_C"] = 0.5 * ch.s_b0 - (0.05 * rho if case.contact == "line" else 0.0)
     d["theta_D"] = given["theta_C"] - 0.01 if "theta_C" in given else -0.05

@@ -42,6 +42,13 @@ def _params(p: Path, with_mu_wall: bool = True) -> str:
     return s + (rf", $\mu_l$ = {p.friction.mu_wall:g}" if with_mu_wall else "")
 
 
+def _side_label(r) -> str:
+    """``r.label`` with its wall named as the channel names it (:meth:`Channel.wall_name`: "left" or
+    "right" on a general channel, "outer" or "inner" on the circle and the ellipse)."""
+    w = r.pattern.wall
+    return r.label if w is None else r.label.replace(f"{w.value} wall", f"{r.channel.wall_name(w)} wall")
+
+
 def save_png(fig: Figure, out_png: str | os.PathLike) -> FsPath:
     """Render ``fig`` with Agg and write it atomically (a reader never sees half a PNG), with
     the same permissions as every other result file (:func:`elastica_nlp.files.io.atomic_write_bytes`)."""
@@ -362,7 +369,7 @@ def plot_rod(
     ax = fig.add_subplot()
     for w, col in ((Wall.OUTER, "0.25"), (Wall.INNER, "0.45")):
         g = ch.wall(w).sample(ch.p, 801)
-        ax.plot(g.x, g.y, "-", color=col, lw=2.2, label=f"{w.value} wall")
+        ax.plot(g.x, g.y, "-", color=col, lw=2.2, label=f"{ch.wall_name(w)} wall")
     ref = ch.reference_shape(np.linspace(0.0, ch.s_b0, 201))
     ax.plot(ref[1], ref[2], ":", color="0.55", lw=1.2, label="reference rod")
     for name, c in (("A", ch.clamp_a), ("B", ch.clamp_b)):
@@ -374,7 +381,7 @@ def plot_rod(
     for k, r in enumerate(rs):
         colour = _COLOURS[k % len(_COLOURS)]
         sh = r.shape
-        lab = labels[k] if labels is not None else f"input {r.value:+.4g}: {r.label}"
+        lab = labels[k] if labels is not None else f"input {r.value:+.4g}: {_side_label(r)}"
         ax.plot(sh.x, sh.y, "-", color=colour, lw=1.8, label=lab)
         v = r.values
         if r.pattern.wall is None:
@@ -440,6 +447,6 @@ def plot_rod(
     else:
         ax.legend(loc="lower center", fontsize=8.5)
     if title is None:
-        title = ch.label if len(rs) > 1 else f"{ch.label}\ninput {rs[0].value:+.5g}: {rs[0].label}"
+        title = ch.label if len(rs) > 1 else f"{ch.label}\ninput {rs[0].value:+.5g}: {_side_label(rs[0])}"
     ax.set_title(title, fontsize=10.5)
     return save_png(fig, out_png)

@@ -175,6 +175,8 @@ class Stepper:
         max_events_per_step = check_count("max_events_per_step", max_events_per_step, 1)
         if (
             self.control is Control.DISPLACEMENT
+            # a threshold not known in closed form (NaN: clamps that do not mirror each other) is no check
+            and math.isfinite(channel.clamp_threshold)
             and abs(friction.mu_clamp / channel.clamp_threshold - 1.0) < 1e-9
         ):
             raise ValueError(
