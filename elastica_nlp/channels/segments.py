@@ -291,15 +291,7 @@ class SegmentPath:
                     if np.any(lo_a > hi_b) or np.any(lo_b > hi_a):
                         continue
                     a, b = lines[wa][i], lines[wb][j]
-                    hit = _cross_pairs(a[:, :-1].T, a[:, 1:].T, b[:, :-1].T, b[:, 1:].T)
-                    if same:
-                        # polyline pieces that share an end point do not cross there
-                        ka, kb = np.meshgrid(np.arange(hit.shape[0]), np.arange(hit.shape[1]), indexing="ij")
-                        if i == j:
-                            hit &= np.abs(ka - kb) > 1
-                        elif j == i + 1:
-                            hit &= ~((ka == hit.shape[0] - 1) & (kb == 0))
-                    if hit.any():
+                    if _crosses(a, b, same=same and i == j, adjacent=same and j == i + 1):
                         what = (
                             f"the {wa.side} wall of segments[{j}] crosses that of segments[{i}]"
                             if same
@@ -385,6 +377,24 @@ class SegmentWall(CurveWall):
         if self._speeds is not None:
             return self._w[k] + self._speeds[k] * (u - self._starts[k])
         return self._w[k] + self._quad(self._starts[k], u)
+
+
+def _crosses(a: np.ndarray, b: np.ndarray, *, same: bool, adjacent: bool) -> bool:
+    """Whether polyline ``a`` properly crosses polyline ``b`` (blocks of 256 segments of ``a``, so
+    that memory stays bounded). On one polyline (``same``) neighbouring segments share an end and
+    do not count, nor, for consecutive pieces (``adjacent``), the two segments at their junction."""
+    a0, a1, b0, b1 = a[:, :-1].T, a[:, 1:].T, b[:, :-1].T, b[:, 1:].T
+    kb = np.arange(len(b0))[None, :]
+    for lo in range(0, len(a0), 256):
+        hit = _cross_pairs(a0[lo : lo + 256], a1[lo : lo + 256], b0, b1)
+        ka = np.arange(lo, lo + hit.shape[0])[:, None]
+        if same:
+            hit &= np.abs(ka - kb) > 1
+        if adjacent:
+            hit &= ~((ka == len(a0) - 1) & (kb == 0))
+        if hit.any():
+            return True
+    return False
 
 
 def _length_and_curvature(k: int, seg: dict) -> tuple[float, float]:
