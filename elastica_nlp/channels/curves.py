@@ -21,7 +21,7 @@ from .._validate import check_finite
 from .._validate import check_range as _check_range
 from .base import Channel, ChannelError, ClampPose, register
 from .fields import check_keys, number, pairs, segment_list, start_pose, table
-from .reference import CentrelineReference, ClampedCurve, ReferenceCurve
+from .reference import CentrelineReference, ClampedCurve, ReferenceCurve, centreline_derivatives
 from .segments import NARROWING_UNITS as _SEGMENT_NARROWING_UNITS
 from .segments import SegmentPath
 from .walls import CurveWall, Wall
@@ -310,7 +310,7 @@ class CentrelineChannel(CurveChannel):
         c = _centreline_function(centreline)
         self._a = _pose(c, u0)
         self._b = _pose(c, u1)
-        self._finish(lambda: CentrelineReference(centreline, (u0, u1)))
+        self._finish(lambda: CentrelineReference(centreline_derivatives(centreline), (u0, u1)))
 
     def _check_offsets(self, u0: float, u1: float) -> None:
         """Half-width x centreline curvature must stay below 1 on the concave side (else the offset

@@ -29,7 +29,13 @@ import numpy as np
 
 from .base import ChannelError, ClampPose
 
-__all__ = ["ReferenceCurve", "CentrelineReference", "ClampedCurve", "extend_straight"]
+__all__ = [
+    "ReferenceCurve",
+    "CentrelineReference",
+    "ClampedCurve",
+    "centreline_derivatives",
+    "extend_straight",
+]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 
@@ -47,6 +53,15 @@ class ReferenceCurve(Protocol):
     def shape(self, s) -> np.ndarray:
         """(theta, x, y, M) at arc lengths ``s`` [-], shape (4, len(s))."""
         ...
+
+
+def centreline_derivatives(centreline) -> ca.Function:
+    """``u -> (x, y, x', y', x'', y'')`` of a centreline ``c(u) -> (x, y)`` in CasADi-compatible math,
+    by CasADi's differentiation."""
+    u = ca.SX.sym("u")
+    c = ca.vertcat(*centreline(u))
+    c1 = ca.jacobian(c, u)
+    return ca.Function("centreline_derivatives", [u], [ca.vertcat(c, c1, ca.jacobian(c1, u))])
 
 
 def extend_straight(s: np.ndarray, length: float, inside, a: ClampPose, b: ClampPose) -> np.ndarray:
@@ -75,20 +90,17 @@ class CentrelineReference:
 
     Parameters
     ----------
-    centreline : callable
-        ``c(u) -> (x, y)`` in CasADi-compatible math.
+    derivatives : casadi.Function
+        ``u -> (x, y, x', y', x'', y'')``: the centreline and its first two derivatives in u
+        (:func:`centreline_derivatives`).
     u_range : (float, float)
         The parameter interval, A at its start.
     """
 
     description = "the centreline"
 
-    def __init__(self, centreline, u_range: tuple[float, float]) -> None:
-        u = ca.SX.sym("u")
-        c = ca.vertcat(*centreline(u))
-        c1 = ca.jacobian(c, u)
-        c2 = ca.jacobian(c1, u)
-        self._f = ca.Function("centreline_by_length", [u], [ca.vertcat(c, c1, c2)])
+    def __init__(self, derivatives: ca.Function, u_range: tuple[float, float]) -> None:
+        self._f = derivatives
         self.u0, self.u1 = (float(v) for v in u_range)
         grid = np.linspace(self.u0, self.u1, 1025)
         ds = self._integral(grid[:-1], grid[1:])
