@@ -86,6 +86,9 @@ def constraint_calls(path: Path) -> list[tuple[str, int, str]]:
             arg = node.args[BUILDER_METHODS[node.func.attr]]
             if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
                 calls.append((arg.value, node.lineno, node.end_lineno or node.lineno))
+            elif isinstance(arg, ast.JoinedStr):  # f"ode_{k + 2}": a name pattern
+                parts = [re.escape(v.value) if isinstance(v, ast.Constant) else ".+" for v in arg.values]
+                calls.append(("re:" + "".join(parts), node.lineno, node.end_lineno or node.lineno))
     starts = {first: last for _, first, last in calls}
     ends = {last: first for _, first, last in calls}
     out = []
@@ -130,7 +133,10 @@ def test_every_constraint_of_the_nlp_builders_cites_its_equation():
     assert not uncited, "constraints without eq. (N) or docs/model.md on or above their line:\n" + "\n".join(
         uncited
     )
-    assert names >= built_constraint_names(), "constraints added without a literal name"
+    literal = {n for n in names if not n.startswith("re:")}
+    patterns = [re.compile(n[3:] + r"\Z") for n in names if n.startswith("re:")]
+    unnamed = {n for n in built_constraint_names() - literal if not any(p.match(n) for p in patterns)}
+    assert not unnamed, f"constraints added without a literal name or an f-string pattern: {sorted(unnamed)}"
 
 
 def built_constraint_names() -> set[str]:
