@@ -28,11 +28,16 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._validate import describe, shown, shown_key
+from .taut import TensionLimit, taut_string
 from .walls import Wall, WallCurve, WallGeometry, side_normal
 
 __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
 
 _REGISTRY: dict[str, type[Channel]] = {}
+
+#: Largest mismatch [rad] between clamp B's direction and the mirror image of A's about AB for
+#: which the reference arc is force-free (:attr:`Channel.reference_is_force_free`).
+MIRROR_TOL = 1e-9
 
 
 class ChannelError(ValueError):
@@ -370,6 +375,35 @@ class Channel(ABC):
     def geometry(self, side: Wall, u) -> WallGeometry:
         """Numeric geometry of ``side`` at parameters ``u`` (convenience)."""
         return self.wall(side).geometry(u, self.p)
+
+    # -- what the stepper, the drivers and the reports ask of a channel ------------------------------
+    @property
+    def reference_is_force_free(self) -> bool:
+        """True when the rod at Delta_l = 0 is the force-free reference arc, so that every path
+        starts from the unloaded rod (F_A = 0): clamp B's direction is the mirror image of A's about
+        the chord AB (docs/model.md, "Reference state and clamp threshold"). Otherwise the rod of
+        length s_B0 is loaded between the clamps and the start is computed
+        (:meth:`~elastica_nlp.stepping.stepper.Stepper.start`)."""
+        a, b = self.clamp_a, self.clamp_b
+        chord = math.atan2(b.y - a.y, b.x - a.x)
+        return abs(math.remainder(b.theta - (2.0 * chord - a.theta), 2 * math.pi)) <= MIRROR_TOL
+
+    @property
+    def clamp_threshold_formula(self) -> str | None:
+        """The closed form of :attr:`clamp_threshold` in words, for messages (None: no closed form)."""
+        return None
+
+    @property
+    def paper_fields(self) -> dict:
+        """The paper's parameters of this channel for summaries (``psi_deg`` [deg], ``eta`` [-]),
+        empty unless it is the paper's circular channel (Liu & Chen 2012, Fig. 1), whose events
+        also carry the paper's letters (:func:`~elastica_nlp.drivers.analysis.event_letter`)."""
+        return {}
+
+    def taut_string(self) -> TensionLimit:
+        """The limit of the clamp ratio |P_B|/|Q_B| under unbounded tension, and the length of the
+        taut string from A to B (:func:`~elastica_nlp.channels.taut.taut_string`)."""
+        return taut_string(self)
 
     # -- TOML ----------------------------------------------------------------------------------------
     def save_toml(self, path) -> None:

@@ -2,9 +2,10 @@
 
 Everything specific to the circle lives here: the closed forms of the walls (parametrised by the
 tangent angle, eq. 16-17, 39-40), the clamps at +-psi/2 (eq. 10-15), the mid-radius reference arc
-(s_B0 = psi (1+eta)/2), the clearance as a distance from the centre O, and the clamp threshold
-cot(psi/2). The expressions are written exactly as before the channel refactor, so that the circle
-stays bit-identical (tests/test_circle_guard.py).
+(s_B0 = psi (1+eta)/2), the clearance as a distance from the centre O, the clamp threshold
+cot(psi/2), the taut string under unbounded tension and the paper's parameters in summaries. The
+expressions are written exactly as before the channel refactor, so that the circle stays
+bit-identical (tests/test_circle_guard.py).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from .._validate import check_range as _check_range
 from .base import Channel, ClampPose, parabola_vertex, register
 from .fields import check_keys, number
+from .taut import TensionLimit
 from .walls import ArcWall, Wall
 
 __all__ = ["CircularChannel", "PSI_RANGE_REASON"]
@@ -211,6 +213,35 @@ class CircularChannel(Channel):
         d = np.hypot(sh.x - ox, sh.y - oy)
         k = int(np.argmax(d)) if Wall(side) is Wall.OUTER else int(np.argmin(d))
         return parabola_vertex(sh.s, d, k)
+
+    @property
+    def reference_is_force_free(self) -> bool:
+        """True: the clamps at +-psi/2 mirror each other about AB (eq. 10-15)."""
+        return True
+
+    @property
+    def clamp_threshold_formula(self) -> str:
+        return "cot(psi/2)"
+
+    @property
+    def paper_fields(self) -> dict:
+        return {"psi_deg": self.psi_deg, "eta": self.eta}
+
+    def taut_string(self) -> TensionLimit:
+        """The taut string in closed form: the tangent from each clamp to the inner circle of radius
+        eta when the chord AB passes inside it, d = (1+eta)/2 cos(psi/2) < eta, at the angle
+        alpha = arccos(2 eta/(1+eta)) to the clamp axis, else the chord, alpha = psi/2
+        (docs/model.md, "No maximal insertion: the clamp ratio at large force")."""
+        psi, eta = self.psi, self.eta
+        r = 0.5 * (1.0 + eta)
+        d = r * math.cos(psi / 2)
+        if d < eta:
+            alpha = math.acos(eta / r)
+            # two tangents from the clamps and the wrap between the tangent points (angle
+            # arccos(eta / r) = alpha from each clamp's radius)
+            length = 2.0 * math.sqrt(r * r - eta * eta) + eta * (psi - 2.0 * alpha)
+            return TensionLimit(1.0 / math.tan(alpha), alpha, "inner wall", length)
+        return TensionLimit(1.0 / math.tan(psi / 2), psi / 2, "chord", 2.0 * r * math.sin(psi / 2))
 
     def check(self) -> None:
         """The circle is valid by construction (psi and eta checked in ``__post_init__``)."""

@@ -285,9 +285,7 @@ def _inputs(args) -> tuple[Channel, Friction, Discretisation | None, PhysicalSet
     disc = _disc(args)
     if disc is not None:
         channel.check_discretisation(disc.nodes)
-    if args.bench and not (
-        isinstance(channel, CircularChannel) and math.isclose(channel.eta, PAPER_BENCH.eta)
-    ):
+    if args.bench and not math.isclose(channel.paper_fields.get("eta", math.nan), PAPER_BENCH.eta):
         raise ValueError(
             "--bench needs the paper's circular channel with eta = 0.8 (r_i/r_o = 8 cm / 10 cm), got "
             f"{channel.label}"
@@ -353,11 +351,8 @@ def _fmt(x: float | None, digits: int = 6) -> str:
 
 
 def _header(kind: str, channel: Channel, friction: Friction) -> str:
-    shape = (
-        f"psi = {channel.psi_deg:g} deg, eta = {channel.eta:g}"
-        if isinstance(channel, CircularChannel)
-        else channel.label
-    )
+    paper = channel.paper_fields
+    shape = f"psi = {paper['psi_deg']:g} deg, eta = {paper['eta']:g}" if paper else channel.label
     return f"{kind}: {shape}, mu_wall = {friction.mu_wall:g}, mu_clamp = {friction.mu_clamp:g}"
 
 
@@ -391,7 +386,7 @@ def _print_max_insertion(
         print(
             f"  dl_max does not exist: clamp B slips at once, before the rod deforms "
             f"(mu_clamp = {friction.mu_clamp:g} < the clamp threshold {cot:.4f}"
-            f"{', cot(psi/2)' if isinstance(channel, CircularChannel) else ''})"
+            f"{', ' + formula if (formula := channel.clamp_threshold_formula) else ''})"
         )
     elif d["outcome"] == "holds":
         print("  dl_max does not exist: no maximal insertion, clamp B holds at every force")

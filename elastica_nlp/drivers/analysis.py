@@ -120,9 +120,7 @@ def event_letter(e: Event, mu_wall: float) -> str | None:
 
     The letters belong to the paper's circular channel; on any other channel there are none.
     """
-    from ..channels import CircularChannel
-
-    if not isinstance(e.result.channel, CircularChannel):
+    if not e.result.channel.paper_fields:
         return None
     wall = _event_wall(e)
     if wall is None:

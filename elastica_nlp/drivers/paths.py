@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_callable, check_count, check_optional
-from ..channels import Channel, CircularChannel
+from ..channels import Channel
 from ..files.checkpoint import active_journal, checkpointable
 from ..files.io import write_csv, write_json
 from ..mechanics.equilibrium import StepResult
@@ -142,10 +142,7 @@ class Path:
 
 def _channel_fields(channel: Channel) -> dict:
     """The channel in a summary: its record, and the paper's psi_deg and eta on the circle."""
-    out: dict = {"channel": channel.record()}
-    if isinstance(channel, CircularChannel):
-        out.update(psi_deg=channel.psi_deg, eta=channel.eta)
-    return out
+    return {"channel": channel.record(), **channel.paper_fields}
 
 
 def _stepper(channel, friction, control, discretisation, options) -> Stepper:
@@ -270,7 +267,7 @@ def _outcome(loaded: Loaded, channel: Channel, friction: Friction) -> tuple[str,
         return "holds", f"clamp B holds at every force: {loaded.verdict.reason}"  # type: ignore[union-attr]
     if abs(loaded.state.result.values["F_A"]) <= 1e-6:
         cot = channel.clamp_threshold
-        what = "cot(psi/2)" if isinstance(channel, CircularChannel) else "the clamp threshold"
+        what = channel.clamp_threshold_formula or "the clamp threshold"
         return "slips_at_once", (
             f"clamp B slips at once, before the rod deforms: the free rod has |P_B|/|Q_B| = {what} "
             f"= {cot:.6g} > mu_B = {friction.mu_clamp:.6g}"

@@ -31,11 +31,10 @@ _COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab
 
 
 def _params(p: Path, with_mu_wall: bool = True) -> str:
-    from ..channels import CircularChannel
-
     ch = p.channel
-    if isinstance(ch, CircularChannel):
-        s = rf"$\psi$ = {ch.psi_deg:g}°, $\eta$ = {ch.eta:g}"
+    paper = ch.paper_fields
+    if paper:
+        s = rf"$\psi$ = {paper['psi_deg']:g}°, $\eta$ = {paper['eta']:g}"
     else:
         s = ch.label
     s += rf", $\mu_B$ = {p.friction.mu_clamp:g}"

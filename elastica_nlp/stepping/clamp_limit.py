@@ -10,8 +10,9 @@ This module decides, from the path computed so far, whether that supremum is sho
 mu_B (docs/model.md, "No maximal insertion: the clamp ratio at large force").
 
 Tension (pull). As |F| -> oo the rod becomes a taut string with bending boundary layers of
-width ~|F|^(-1/2) at the clamps and at the ends of the wall contact. The string leaves B (radius
-(1+eta)/2 from the centre O, tangent along the mid-circle) along the tangent to the inner circle
+width ~|F|^(-1/2) at the clamps and at the ends of the wall contact (the channel's
+:meth:`~elastica_nlp.channels.base.Channel.taut_string`). On the paper's circle the string leaves B
+(radius (1+eta)/2 from the centre O, tangent along the mid-circle) along the tangent to the inner circle
 when the chord AB passes inside it, d = (1+eta)/2 cos(psi/2) < eta, at the angle
 alpha = arccos(2 eta/(1+eta)) to the clamp axis, else along the chord, alpha = psi/2. The
 internal force at B lies along the string, so g -> cot(alpha); capstan friction on the wrap
@@ -31,97 +32,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..channels import Channel, CircularChannel, Wall
+from ..channels import Channel
+from ..channels.taut import TensionLimit
 
 __all__ = ["TensionLimit", "tension_limit", "RatioSample", "Verdict", "judge_clamp"]
-
-
-@dataclass(frozen=True)
-class TensionLimit:
-    """The taut-string limit of the clamp ratio under tension.
-
-    Attributes
-    ----------
-    ratio : float
-        lim |P_B|/|Q_B| as F_A -> -oo, cot(alpha) [-].
-    angle : float
-        alpha, the angle between the string leaving B and the clamp axis [rad].
-    route : str
-        'inner wall' (the string wraps the inner wall) or 'chord' (the chord AB clears it).
-    length : float
-        Length of the taut string from A to B [r_o]: with B stuck the rod is longer, so
-        Delta_l > length - s_B0 (:meth:`dl_limit`).
-    """
-
-    ratio: float
-    angle: float
-    route: str
-    length: float = math.nan
-
-    def dl_limit(self, channel: Channel) -> float:
-        """The smallest Delta_l with B stuck, length - s_B0 [r_o] (approached as F_A -> -oo)."""
-        return self.length - channel.s_b0
 
 
 def tension_limit(channel: Channel) -> TensionLimit:
     """Limit of the clamp ratio g = |P_B|/|Q_B| under unbounded tension (taut string).
 
     The string from B is the tangent to the inner wall if the chord AB crosses it, else the chord
-    itself. On the paper's circle in closed form (the tangent to the inner circle of radius eta,
-    when d = (1+eta)/2 cos(psi/2) < eta); on any other channel from the wall's geometry
-    (:func:`_taut_string`).
+    itself: the channel's :meth:`~elastica_nlp.channels.base.Channel.taut_string` (in closed form on
+    the paper's circle).
     """
-    if not isinstance(channel, CircularChannel):
-        return _taut_string(channel)
-    psi, eta = channel.psi, channel.eta
-    r = 0.5 * (1.0 + eta)
-    d = r * math.cos(psi / 2)
-    if d < eta:
-        alpha = math.acos(eta / r)
-        # two tangents from the clamps and the wrap between the tangent points (angle
-        # arccos(eta / r) = alpha from each clamp's radius)
-        length = 2.0 * math.sqrt(r * r - eta * eta) + eta * (psi - 2.0 * alpha)
-        return TensionLimit(1.0 / math.tan(alpha), alpha, "inner wall", length)
-    return TensionLimit(1.0 / math.tan(psi / 2), psi / 2, "chord", 2.0 * r * math.sin(psi / 2))
-
-
-def _taut_string(channel: Channel) -> TensionLimit:
-    """The taut string from A to B around the inner wall of a general channel.
-
-    The inner wall's points seen from a clamp: the string leaves the clamp along the extreme
-    direction towards the wall (the supporting tangent), found on 4001 wall samples and refined by
-    a parabola; if no wall point lies beyond the chord AB the string is the chord. The ratio limit is
-    cot of the angle between the string and clamp B's axis; the length is the two tangents plus the
-    wall arc between the tangent points.
-    """
-    a, b = channel.clamp_a, channel.clamp_b
-    A, B = np.array([a.x, a.y]), np.array([b.x, b.y])
-    wall = channel.wall(Wall.INNER)
-    g = wall.sample(channel.p, 4001)
-    pts = g.point
-    chord = (A - B) / np.linalg.norm(A - B)
-    tB = np.array([math.cos(b.theta), math.sin(b.theta)])
-
-    def side(P, Q):  # signed angle of the wall points seen from P, measured from the direction to Q
-        d = pts - P[:, None]
-        ref = (Q - P) / np.linalg.norm(Q - P)
-        return np.arctan2(ref[0] * d[1] - ref[1] * d[0], ref @ d)
-
-    # the rod runs clockwise-like from A to B with the inner wall on its right: a wall point beyond
-    # the chord lies to the left of A -> B, i.e. to the right (negative angle) seen from B towards A
-    bulge = -side(B, A)
-    if np.max(bulge) <= 0:
-        alpha = abs(math.remainder(math.atan2(chord[1], chord[0]) - math.atan2(-tB[1], -tB[0]), 2 * math.pi))
-        return TensionLimit(1.0 / math.tan(alpha), alpha, "chord", float(np.linalg.norm(A - B)))
-    kB = int(np.argmax(bulge))
-    kA = int(np.argmax(side(A, B)))  # seen from A the bulge lies to the left of A -> B
-    TB, TA = pts[:, kB], pts[:, kA]
-    string = (TB - B) / np.linalg.norm(TB - B)  # from B towards its tangent point
-    alpha = abs(math.remainder(math.atan2(string[1], string[0]) - math.atan2(-tB[1], -tB[0]), 2 * math.pi))
-    uA, uB = sorted((float(g.u[kA]), float(g.u[kB])))
-    arc = float(np.diff(wall.arc(np.array([uA, uB]), channel.p))[0])
-    length = float(np.linalg.norm(TA - A) + abs(arc) + np.linalg.norm(TB - B))
-    return TensionLimit(1.0 / math.tan(alpha), alpha, "inner wall", length)
+    return channel.taut_string()
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,7 @@ from scipy import stats
 from scipy.optimize import least_squares
 
 from .._validate import check_callable, check_count, check_instance, check_optional, check_range
-from ..channels import Channel, CircularChannel
+from ..channels import Channel
 from ..drivers.paths import Path, displacement_history
 from ..files.io import write_csv, write_json
 from ..mechanics.equilibrium import EquilibriumError
@@ -566,8 +566,8 @@ def calibrate(
         )
     if (
         setup is not None
-        and isinstance(channel, CircularChannel)
-        and not math.isclose(channel.eta, setup.eta, rel_tol=1e-9)
+        and "eta" in channel.paper_fields
+        and not math.isclose(channel.paper_fields["eta"], setup.eta, rel_tol=1e-9)
     ):
         raise ValueError(
             f"the channel's eta = {channel.eta:g} differs from r_i/r_o = {setup.eta:g} of the setup"
