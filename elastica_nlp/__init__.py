@@ -26,7 +26,8 @@ from .mechanics.patterns import ClampMode, Contact, Control, Pattern, WallMode
 from .model.inputs import CircularChannel, Discretisation, Friction, SolverOptions, Wall
 from .model.units import PAPER_BENCH, PhysicalSetup
 from .runtime.progress import Progress, progress_bar
-from .stepping.stepper import Event, StepOutcome, Stepper, StepperError, StepperState
+from .stepping.events import Event, EventKey, EventKind
+from .stepping.stepper import StepOutcome, Stepper, StepperError, StepperState
 from .studies.calibrate import Calibration, CalibrationError, NonIdentifiableWarning, calibrate
 from .studies.measurements import Measurements, MeasurementsError, read_measurements
 from .studies.sensitivity import (
@@ -51,6 +52,8 @@ __all__ = [
     "Discretisation",
     "EquilibriumError",
     "Event",
+    "EventKey",
+    "EventKind",
     "Friction",
     "Guess",
     "MaxInsertion",

@@ -48,7 +48,6 @@ from elastica_nlp import CircularChannel, Friction, load_unload, sinusoid
 from elastica_nlp.files.io import write_csv, write_json
 from elastica_nlp.mechanics.equilibrium import PROFILE
 from elastica_nlp.mechanics.shooting import VALUE_KEYS, shoot_like
-from elastica_nlp.stepping.stepper import SOLVE_COUNTS
 
 CHANNEL = CircularChannel.from_degrees(150.0, 0.8)
 MU_B = 1.0
@@ -70,20 +69,19 @@ def _shoot_from(prev, r):
 
 
 def _profiled(fn: Callable[[], object]) -> tuple[object, float, dict, dict]:
-    """Run ``fn`` and return (its result, seconds, solver profile, stepper solve counts)."""
+    """Run ``fn`` and return (its path, seconds, solver profile, the stepper's counters)."""
     PROFILE.clear()
-    SOLVE_COUNTS.clear()
     t = time.perf_counter()
     out = fn()
-    return out, time.perf_counter() - t, dict(PROFILE), dict(SOLVE_COUNTS)
+    return out, time.perf_counter() - t, dict(PROFILE), out.stats.as_dict()
 
 
 def _cycle_record(fn: Callable[[], object]) -> tuple[dict, object]:
     path, first, prof, counts = _profiled(fn)
     _, again, prof2, counts2 = _profiled(fn)  # every problem built: the cost of the path itself
-    solves = counts2.get("trial", 0) + counts2.get("event", 0) + counts2.get("transition", 0)
-    accepted = counts2.get("accepted", 0)
-    events = counts2.get("events", 0)
+    solves = sum(counts2[k] for k in ("start", "trial", "event", "transition", "branch"))
+    accepted = counts2["accepted"]
+    events = counts2["events"]
     # the baseline: shooting chained through the accepted states (values at each state's input)
     t = time.perf_counter()
     worst, failures = 0.0, 0
@@ -108,7 +106,7 @@ def _cycle_record(fn: Callable[[], object]) -> tuple[dict, object]:
         "solves": solves,
         "solves_per_accepted_step": _ratio(solves, accepted),
         "event_solves_per_located_event": _ratio(counts2.get("event", 0), events),
-        "solves_by_phase": {k: counts2.get(k, 0) for k in ("trial", "event", "transition")},
+        "solves_by_phase": {k: counts2[k] for k in ("start", "trial", "event", "transition", "branch")},
         "newton_solves": prof2.get("newton_solves", 0),
         "newton_iterations": prof2.get("newton_iterations", 0),
         "ipopt_solves": prof2.get("ipopt_solves", 0),

@@ -15,9 +15,10 @@ from pathlib import Path
 import pytest
 from processes import cli, lines_in, run_and_stop
 
-from elastica_nlp import CircularChannel, Friction, Stepper, load_unload, max_insertion, sinusoid
+from elastica_nlp import CircularChannel, Friction, load_unload, max_insertion, sinusoid
 from elastica_nlp.files.checkpoint import CHECKPOINT_FORMAT, checkpoint_info
 from elastica_nlp.files.datafile import with_checksum
+from elastica_nlp.stepping.solver import BranchSolver
 from elastica_nlp.studies.sweep import grid_cases, sweep_max_insertion
 
 CH = CircularChannel.from_degrees(150.0, 0.8)
@@ -71,7 +72,7 @@ def test_complete_checkpoint_replays_without_solving(tmp_path, monkeypatch):
     def no_solve(*a, **k):
         raise AssertionError("a replayed step was solved again")
 
-    monkeypatch.setattr(Stepper, "_solve", no_solve)
+    monkeypatch.setattr(BranchSolver, "solve", no_solve)
     again = max_insertion(CH, FR, checkpoint=ck, resume=True)
     assert (again.dl_max, again.F_max) == (ref.dl_max, ref.F_max)
     assert fingerprint(again.path) == fingerprint(ref.path)

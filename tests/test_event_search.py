@@ -12,43 +12,50 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from elastica_nlp import CircularChannel, Friction, Stepper, load_unload
+from elastica_nlp import CircularChannel, EventKey, Friction, Stepper, load_unload
+from elastica_nlp.stepping.locate import EventLocator
 
 PSI150 = CircularChannel.from_degrees(150.0, 0.8)
 FRICTION = Friction(0.5, 1.0)
+CONTACT_OUTER = EventKey.parse("contact_outer")
+
+
+def _branch(st: Stepper, cur, u: float):
+    """The equilibrium at input ``u`` on the branch of ``cur``, verified or not."""
+    return st.solver.branch(cur, u, purpose="branch")
 
 
 def _with_dip(monkeypatch, c: float, w: float) -> None:
     """An extra event function on every branch, ((dl_A - c)/w)^2 - 1: negative only while the rod's
     input end is within w of c, so positive at both ends of a step that spans that window."""
-    orig = Stepper._events_of
+    orig = EventLocator.events_of
 
     def events_of(self, r, v, ver):
         e = orig(self, r, v, ver)
         e["dip"] = ((v["dl_A"] - c) / w) ** 2 - 1.0
         return e
 
-    monkeypatch.setattr(Stepper, "_events_of", events_of)
+    monkeypatch.setattr(EventLocator, "events_of", events_of)
 
 
 def test_dip_inside_one_step_matches_a_fine_scan(monkeypatch) -> None:
     st = Stepper(PSI150, FRICTION, control="force")
     cur = st.init(0.0)
     u1 = 0.2  # free rod up to F_A = 0.2 (first contact at 0.206)
-    dl = {u: st._branch(cur, u).values["dl_A"] for u in (0.09, 0.11)}
+    dl = {u: _branch(st, cur, u).values["dl_A"] for u in (0.09, 0.11)}
     c, w = 0.5 * (dl[0.09] + dl[0.11]), 0.5 * (dl[0.11] - dl[0.09])
     _with_dip(monkeypatch, c, w)
-    trial = st._branch(cur, u1)
-    e0, e1 = st._events(cur.result), st._events(trial)
+    trial = _branch(st, cur, u1)
+    e0, e1 = st.locator.events(cur.result), st.locator.events(trial)
     assert e0["dip"] > 0 and e1["dip"] > 0  # no sign change at the ends of the step
 
     # brute force: the event function on a fine grid of solves, the first sign change refined
     grid = np.linspace(0.0, u1, 201)
-    vals = [st._events(st._branch(cur, u))["dip"] for u in grid]
+    vals = [st.locator.events(_branch(st, cur, u))["dip"] for u in grid]
     k = next(i for i, v in enumerate(vals) if v < 0)
-    ref = brentq(lambda u: st._events(st._branch(cur, u))["dip"], grid[k - 1], grid[k], xtol=1e-13)
+    ref = brentq(lambda u: st.locator.events(_branch(st, cur, u))["dip"], grid[k - 1], grid[k], xtol=1e-13)
 
-    found = st._first_event(cur, trial, 0.0, u1)
+    found = st.locator.first_event(cur, trial, 0.0, u1)
     assert found is not None, "the dip inside the step was missed"
     name, u_star, at = found
     assert name == "dip"
@@ -61,13 +68,13 @@ def test_earliest_of_a_crossing_and_a_later_dip(monkeypatch) -> None:
     the free branch's clearance changes sign."""
     st = Stepper(PSI150, FRICTION, control="force")
     cur = st.init(0.0)
-    dl = {u: st._branch(cur, u).values["dl_A"] for u in (0.24, 0.26)}
+    dl = {u: _branch(st, cur, u).values["dl_A"] for u in (0.24, 0.26)}
     _with_dip(monkeypatch, 0.5 * (dl[0.24] + dl[0.26]), 0.5 * (dl[0.26] - dl[0.24]))
     u1 = 0.3
-    trial = st._branch(cur, u1)
-    ref = brentq(lambda u: st._events(st._branch(cur, u))["contact_outer"], 0.1, 0.24, xtol=1e-13)
-    name, u_star, _ = st._first_event(cur, trial, 0.0, u1)
-    assert name == "contact_outer"
+    trial = _branch(st, cur, u1)
+    ref = brentq(lambda u: st.locator.events(_branch(st, cur, u))[CONTACT_OUTER], 0.1, 0.24, xtol=1e-13)
+    name, u_star, _ = st.locator.first_event(cur, trial, 0.0, u1)
+    assert name == CONTACT_OUTER
     assert abs(u_star - ref) <= 1e-9, (u_star, ref)
 
 

@@ -718,11 +718,9 @@ COMMANDS = {
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_every_writer_is_refused_while_another_holds_the_folder(held, tmp_path, capsys, command, monkeypatch):
     """Refused at once (exit 2, one line), before anything is computed or written."""
-    import elastica_nlp.stepping.stepper
+    from elastica_nlp.stepping.solver import BranchSolver
 
-    monkeypatch.setattr(
-        elastica_nlp.stepping.stepper.Stepper, "_solve", lambda *a, **k: pytest.fail("computed")
-    )
+    monkeypatch.setattr(BranchSolver, "solve", lambda *a, **k: pytest.fail("computed"))
     argv = [*COMMANDS[command](tmp_path), "--out", str(held), "-q"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()

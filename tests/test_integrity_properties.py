@@ -26,9 +26,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import elastica_nlp.studies.sweep as sweep_module
-from elastica_nlp import CircularChannel, Friction, Stepper, load_unload
+from elastica_nlp import CircularChannel, Friction, load_unload
 from elastica_nlp.files.checkpoint import CheckpointError
 from elastica_nlp.files.datafile import with_checksum
+from elastica_nlp.stepping.solver import BranchSolver
 from elastica_nlp.studies.sweep import SweepRun, grid_cases, row_problem, sweep
 from elastica_nlp.studies.sweep_file import SweepFileError
 
@@ -92,7 +93,7 @@ def _refused(exc: BaseException, path: Path, kind: type) -> None:
 def resume_checkpoint(data: bytes, reference: str) -> None:
     """Resume the cycle from a file holding ``data``: refused as above, or the uninterrupted answer."""
     with scratch() as d, pytest.MonkeyPatch.context() as mp:
-        mp.setattr(Stepper, "_solve", _compute)
+        mp.setattr(BranchSolver, "solve", _compute)
         path = d / "c.jsonl"
         path.write_bytes(data)
         try:

@@ -268,16 +268,16 @@ def test_refinement_order_and_the_grids_a_resume_accepts():
 
     st = Stepper(CircularChannel.from_degrees(150.0, 0.8), Friction(0.5, 1.0), control="force")
     ladder = []
-    while (finer := st._finer()) is not None:
+    while (finer := st.ladder.finer_than(st.disc)) is not None:
         ladder.append((finer.nodes, finer.substeps))
         st.disc = finer
     assert ladder == [(64, 4), (128, 4), (128, 8), (128, 16), (256, 16), (MAX_NODES, 16)]
     fresh = Stepper(CircularChannel.from_degrees(150.0, 0.8), Friction(0.5, 1.0), control="force")
     for n, k in [(32, 4), *ladder]:
-        fresh._adopt_grid(Discretisation(n, k))
+        fresh.ladder.check_reaches(Discretisation(n, k))
     for n, k in [(256, 4), (256, 8), (64, 8), (128, 32)]:
         with pytest.raises(ValueError, match="does not reach"):
-            fresh._adopt_grid(Discretisation(n, k))
+            fresh.ladder.check_reaches(Discretisation(n, k))
 
 
 @pytest.mark.slow

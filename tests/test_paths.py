@@ -14,6 +14,7 @@ import pytest
 
 from elastica_nlp import (
     CircularChannel,
+    EventKey,
     Friction,
     Stepper,
     WallMode,
@@ -158,8 +159,9 @@ def test_events_located_to_1e8(cycles):
             "point_to_line": "point_to_line",
             "max_force": "clamp_out",
         }[e.kind]
-        lo = st._events(st._branch(cur, e.input - 1e-8))[name]
-        hi = st._events(st._branch(cur, e.input + 1e-8))[name]
+        key = EventKey.parse(name)
+        lo = st.locator.events(st.solver.branch(cur, e.input - 1e-8, purpose="branch"))[key]
+        hi = st.locator.events(st.solver.branch(cur, e.input + 1e-8, purpose="branch"))[key]
         assert lo > 0 > hi, (e.kind, lo, hi)
 
 
@@ -232,13 +234,17 @@ def test_rolling_leaves_contact_material_at_rest():
     s0 = out.state
     assert s0.result.wall_mode is WallMode.ROLL
     steps = [0.008, 0.004, 0.002]
-    roll = [_material_displacement(s0.result, st._branch(s0, 0.22 + h)) for h in steps]
+    roll = [
+        _material_displacement(s0.result, st.solver.branch(s0, 0.22 + h, purpose="branch")) for h in steps
+    ]
     # third order in the step, below the discretisation floor (~5e-10) at these steps
     assert max(roll) < 1e-8, roll
     # on the sliding branch the same measure is of first order in the step
     s1 = st.step(s0, 0.5).state
     assert s1.result.wall_mode is WallMode.SLIDE_FWD
-    slide = [_material_displacement(s1.result, st._branch(s1, 0.5 + h)) for h in steps]
+    slide = [
+        _material_displacement(s1.result, st.solver.branch(s1, 0.5 + h, purpose="branch")) for h in steps
+    ]
     slope = np.diff(np.log(slide)) / np.diff(np.log(steps))
     assert np.all(np.abs(slope - 1.0) < 0.2), slide
     assert min(slide) > 1000 * max(roll)

@@ -41,6 +41,7 @@ from ..model.inputs import Discretisation, Friction
 from ..model.units import PhysicalSetup, add_si_columns, si_report
 from ..paper.values import UNITS, event_letter, output_phases, path_summary, sinusoid_times, write_paths_csv
 from ..runtime.progress import Progress, as_progress
+from ..stepping.events import EventKind
 from ..stepping.stepper import StepperError
 from ..studies.sweep import SweepRun, columns, sweep
 
@@ -286,7 +287,7 @@ def run_cycle(
     # the same outcomes as max-insertion: B slips (dl_max), slips at once, or holds at every force
     exists = p.meta["outcome"] == "slips"
     dl_max = abs(p.meta["dl_max"]) if exists else None
-    at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
+    at_max = next((e.result for e in p.events if e.key.kind is EventKind.MAX_FORCE), None)
     contact = at_max.pattern.contact.value if (exists and at_max is not None) else Contact.NONE.value
     s = path_summary(p)
     for k in ("output_top", "output_valley", "lost_motion"):  # the output end never moves in force control

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validate import check_finite
-from ..stepping.stepper import Event
+from ..stepping.events import Event, EventKind
 from .paths import Path
 
 __all__ = [
@@ -38,39 +38,35 @@ PAPER_SEQUENCES: dict[tuple[str, float], tuple[str, str | None]] = {
 }
 
 # Meaning of the paper's letters (Section 4.1-4.3), by (transition kind, wall, wall friction > 0).
-# The letters of the mu_l = 0 curves differ (g, h on the outer wall; n, o on the inner wall).
-_LETTERS: dict[tuple[str, str, bool], str] = {
-    ("contact", "outer", True): "a",  # first point contact, middle of the outer wall
-    ("contact", "outer", False): "a",
-    ("slide_fwd", "outer", True): "b",  # rolling point -> sliding point contact (loading)
-    ("point_to_line", "outer", True): "c",
-    ("point_to_line", "outer", False): "g",
-    ("clamp", "outer", True): "d",  # B slips: the force cannot rise further
-    ("clamp", "outer", False): "h",
-    ("line_to_point", "outer", True): "e",  # rolling line -> rolling point contact (unloading)
-    ("line_to_point", "outer", False): "g",
-    ("slide_bwd", "outer", True): "f",  # rolling point -> sliding point contact (unloading)
-    ("separation", "outer", True): "a",
-    ("separation", "outer", False): "a",
-    ("contact", "inner", True): "i",
-    ("contact", "inner", False): "i",
-    ("point_to_line", "inner", True): "j",
-    ("point_to_line", "inner", False): "n",
-    ("clamp", "inner", True): "k",
-    ("clamp", "inner", False): "o",
-    ("slide_fwd", "inner", True): "l",  # rolling line -> sliding line contact (unloading)
-    ("line_to_point", "inner", True): "m",
-    ("line_to_point", "inner", False): "n",
-    ("separation", "inner", True): "i",
-    ("separation", "inner", False): "i",
+# The letters of the mu_l = 0 curves differ (g, h on the outer wall; n, o on the inner wall). The
+# slip of B is one letter whether the loading stops there (max_force) or B slips (clamp_out/in).
+_K = EventKind
+_LETTERS: dict[tuple[EventKind, str, bool], str] = {
+    (_K.CONTACT, "outer", True): "a",  # first point contact, middle of the outer wall
+    (_K.CONTACT, "outer", False): "a",
+    (_K.SLIDE_FWD, "outer", True): "b",  # rolling point -> sliding point contact (loading)
+    (_K.POINT_TO_LINE, "outer", True): "c",
+    (_K.POINT_TO_LINE, "outer", False): "g",
+    (_K.MAX_FORCE, "outer", True): "d",  # B slips: the force cannot rise further
+    (_K.MAX_FORCE, "outer", False): "h",
+    (_K.LINE_TO_POINT, "outer", True): "e",  # rolling line -> rolling point contact (unloading)
+    (_K.LINE_TO_POINT, "outer", False): "g",
+    (_K.SLIDE_BWD, "outer", True): "f",  # rolling point -> sliding point contact (unloading)
+    (_K.SEPARATION, "outer", True): "a",
+    (_K.SEPARATION, "outer", False): "a",
+    (_K.CONTACT, "inner", True): "i",
+    (_K.CONTACT, "inner", False): "i",
+    (_K.POINT_TO_LINE, "inner", True): "j",
+    (_K.POINT_TO_LINE, "inner", False): "n",
+    (_K.MAX_FORCE, "inner", True): "k",
+    (_K.MAX_FORCE, "inner", False): "o",
+    (_K.SLIDE_FWD, "inner", True): "l",  # rolling line -> sliding line contact (unloading)
+    (_K.LINE_TO_POINT, "inner", True): "m",
+    (_K.LINE_TO_POINT, "inner", False): "n",
+    (_K.SEPARATION, "inner", True): "i",
+    (_K.SEPARATION, "inner", False): "i",
 }
-_KIND_ALIAS = {
-    "contact_outer": "contact",
-    "contact_inner": "contact",
-    "max_force": "clamp",
-    "clamp_out": "clamp",
-    "clamp_in": "clamp",
-}
+_SAME_LETTER = {_K.CLAMP_OUT: _K.MAX_FORCE, _K.CLAMP_IN: _K.MAX_FORCE}
 
 #: What the paper's letters mean (Section 4).
 LETTER_KEY = {
@@ -94,10 +90,8 @@ LETTER_KEY = {
 
 # -- event letters -------------------------------------------------------------------------
 def _event_wall(e: Event) -> str | None:
-    if e.kind == "contact_outer":
-        return "outer"
-    if e.kind == "contact_inner":
-        return "inner"
+    if e.key.wall is not None:  # a new contact: the wall it touches
+        return e.key.wall.value
     w = e.result.pattern.wall
     if w is not None:
         return w.value
@@ -125,7 +119,8 @@ def event_letter(e: Event, mu_wall: float) -> str | None:
     wall = _event_wall(e)
     if wall is None:
         return None
-    return _LETTERS.get((_KIND_ALIAS.get(e.kind, e.kind), wall, mu_wall > 0))
+    kind = e.key.kind
+    return _LETTERS.get((_SAME_LETTER.get(kind, kind), wall, mu_wall > 0))
 
 
 def significant_events(events: Sequence[Event]) -> list[Event]:
@@ -133,7 +128,7 @@ def significant_events(events: Sequence[Event]) -> list[Event]:
     the same input (the unloading starts rolling at d and k) is part of that point."""
     out: list[Event] = []
     for e in events:
-        if e.kind == "slide_to_roll" and out and out[-1].input == e.input:
+        if e.key.kind is EventKind.SLIDE_TO_ROLL and out and out[-1].input == e.input:
             continue
         out.append(e)
     return out
@@ -152,7 +147,7 @@ def event_sequence(path: Path) -> tuple[str, str]:
     for e in significant_events(path.events):
         name = event_letter(e, mu) or f"({e.kind})"
         target.append(name)
-        if e.kind == "max_force":
+        if e.key.kind is EventKind.MAX_FORCE:
             target = unload
             unload.append(name)
     return "-".join(load), "-".join(unload)

@@ -20,8 +20,10 @@ from ..mechanics.equilibrium import StepResult
 from ..mechanics.patterns import ClampMode, Contact, Control
 from ..model.inputs import Discretisation, Friction, SolverOptions, check_finite
 from ..stepping.clamp_limit import tension_limit
+from ..stepping.events import Event, EventKind
 from ..stepping.loading import Loaded, follow_force, force_grid, load
-from ..stepping.stepper import Event, Stepper, StepperError, StepperState
+from ..stepping.outcome import StepperStats
+from ..stepping.stepper import Stepper, StepperError, StepperState
 
 __all__ = [
     "Path",
@@ -48,7 +50,11 @@ Progress = Callable[[str], None]
 
 @dataclass
 class Path:
-    """A computed quasi-static path: verified equilibria in input order and the located events."""
+    """A computed quasi-static path: verified equilibria in input order and the located events.
+
+    ``stats`` are the counters of the stepper that computed it (solves by purpose, accepted steps,
+    located events; None for a path read from a file): for benchmarks, never in result files.
+    """
 
     channel: Channel
     friction: Friction
@@ -57,6 +63,7 @@ class Path:
     events: list[Event]
     kind: str = "path"
     meta: dict = field(default_factory=dict)
+    stats: StepperStats | None = field(default=None, repr=False, compare=False)
 
     def rows(self) -> list[dict]:
         """One row per equilibrium (steps and event points), keys :data:`ROW_COLUMNS`."""
@@ -240,7 +247,9 @@ def load_unload(
         "outcome": outcome,
         "reason": reason,
     }
-    return Path(channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta)
+    return Path(
+        channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta, stats=st.stats
+    )
 
 
 def _check_force_steps(dF: float, F_limit: float | None) -> tuple[float, float | None]:
@@ -256,7 +265,7 @@ def _check_force_steps(dF: float, F_limit: float | None) -> tuple[float, float |
 
 def _dl_at(events: Sequence[Event]) -> float | None:
     for e in events:
-        if e.kind == "max_force":
+        if e.key.kind is EventKind.MAX_FORCE:
             return e.result.values["dl"]
     return None
 
@@ -362,7 +371,9 @@ def max_insertion(
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
     state = st.init(0.0)
     loaded = load(st, state, sgn, force_grid(dF, INSERTION_GROWTH), F_limit, progress)
-    path = Path(channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion")
+    path = Path(
+        channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion", stats=st.stats
+    )
     if loaded.outcome == "cap":
         raise _undecided(loaded, F_limit, "maximal insertion")  # type: ignore[arg-type]
     outcome, reason = _outcome(loaded, channel, friction)
@@ -417,7 +428,7 @@ def displacement_history(
         state = st.init(float(u[0]) if u[0] == 0.0 else 0.0)
     results = [state.result]
     events: list[Event] = []
-    path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history")
+    path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history", stats=st.stats)
     lim = tension_limit(channel)
     for i, target in enumerate(u):
         if target == state.input:

@@ -174,7 +174,7 @@ def path_from_record(d: object, options: SolverOptions | None = None) -> Path:
         A field is missing, unknown or malformed, a state belongs to another channel, friction,
         control or package version, or does not verify as an equilibrium (the message says which).
     """
-    from ..stepping.stepper import Event
+    from ..stepping.events import Event, EventKey
     from .paths import Path
 
     d = _fields("path record", d, _PATH_KEYS)
@@ -202,9 +202,13 @@ def path_from_record(d: object, options: SolverOptions | None = None) -> Path:
     events = []
     for k, e in enumerate(events_raw):
         e = _fields(f"path event {k}", e, _EVENT_KEYS)
+        try:
+            key = EventKey.parse(_text(f"path event {k} kind", e["kind"]))
+        except ValueError as exc:
+            raise ValueError(f"path event {k} kind: {exc}") from None
         events.append(
             Event(
-                _text(f"path event {k} kind", e["kind"]),
+                key,
                 _number(f"path event {k} input", e["input"]),
                 _text(f"path event {k} before", e["before"]),
                 _text(f"path event {k} after", e["after"]),

@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..drivers.paths import MaxInsertion, max_insertion
-from ..model.inputs import CircularChannel, Discretisation, Friction
+from ..model.inputs import CircularChannel, Discretisation, Friction, Wall
+from ..stepping.events import EventKey, EventKind
 from ..stepping.loading import clamp_ratio
 from ..stepping.stepper import StepperError
 
@@ -282,7 +283,7 @@ def locate_onset(
         else:
             lo = mid
     m = _insertion(curve, hi, dF, discretisation)
-    touch = next((e for e in m.path.events if e.kind == "contact_outer"), None)
+    touch = next((e for e in m.path.events if e.key == EventKey.contact(Wall.OUTER)), None)
     return {
         **out,
         "found": True,
@@ -324,7 +325,7 @@ def locate_line_onset(
     out: dict = {**curve, "mu_top": float(mu_top), "delta": delta}
     m = _insertion(curve, mu_top, dF, discretisation)
     out.update(top_outcome=m.outcome, top_contact=m.contact_at_protrusion, top_dl_max=m.dl_max)
-    ev = next((e for e in m.path.events if e.kind == "point_to_line"), None)
+    ev = next((e for e in m.path.events if e.key.kind is EventKind.POINT_TO_LINE), None)
     if m.contact_at_protrusion != "line" or ev is None:
         return {**out, "found": False, "confirmed": None}
     upto = [r for r in m.path.results if abs(r.values["F_A"]) <= abs(ev.result.values["F_A"])]

@@ -29,6 +29,7 @@ from ..drivers.paths import ROW_COLUMNS, MaxInsertion, Path, load_unload, max_in
 from ..files.io import atomic_write_text, write_csv, write_json
 from ..model.inputs import CircularChannel, Discretisation, Friction, SolverOptions, check_finite
 from ..plots.plotting import plot_cycle, plot_sinusoid
+from ..stepping.events import EventKey, EventKind
 
 __all__ = [
     "add_script_options",
@@ -124,17 +125,18 @@ def threshold_amplitude(
     if tol <= 0:
         raise ValueError(f"tol must be > 0 [r_o], got {tol!r}")
     evaluations: list[dict] = []
+    first_slip: dict[float, EventKind | None] = {}  # amplitude -> the kind of the first slip of B
 
     def moves(a: float) -> bool:
         t0 = time.perf_counter()
         seen = [0]
-        slip: list[str] = []
+        slip: list[EventKey] = []
 
         def watch(p: Path) -> None:
             new = p.results[seen[0] :]
             seen[0] = len(p.results)
             if any(abs(r.values["dl_B"]) > move_tol for r in new):
-                slip.extend(e.kind for e in p.events if e.kind in ("clamp_out", "clamp_in"))
+                slip.extend(e.key for e in p.events if e.key.kind.slips_clamp)
                 raise _OutputMoved
 
         try:
@@ -152,7 +154,10 @@ def threshold_amplitude(
         except _OutputMoved:
             moved = True
         dt = time.perf_counter() - t0
-        evaluations.append({"amplitude": a, "output_moves": moved, "first_slip": slip[0] if slip else None})
+        evaluations.append(
+            {"amplitude": a, "output_moves": moved, "first_slip": slip[0].name if slip else None}
+        )
+        first_slip[a] = slip[0].kind if slip else None
         if progress:
             progress(f"amplitude {a:.6f}: output {'moves' if moved else 'stays'} ({dt:.1f} s)")
         return moved
@@ -167,8 +172,7 @@ def threshold_amplitude(
             hi = mid
         else:
             lo = mid
-    at_hi = [e for e in evaluations if e["amplitude"] == hi][-1]
-    stroke = {"clamp_out": "push", "clamp_in": "pull"}.get(at_hi["first_slip"] or "", "unknown")
+    stroke = {EventKind.CLAMP_OUT: "push", EventKind.CLAMP_IN: "pull"}.get(first_slip[hi], "unknown")
     return {
         "threshold": 0.5 * (lo + hi),
         "lo": lo,

@@ -22,6 +22,7 @@ from .._validate import check_file_path, check_instance, check_positive
 from ..drivers.analysis import LETTER_KEY, event_letter, output_phases, significant_events, sinusoid_times
 from ..drivers.paths import Path
 from ..files.io import atomic_write_bytes
+from ..stepping.events import EventKind
 
 __all__ = ["plot_cycle", "plot_sinusoid", "plot_rod", "save_png", "LETTER_KEY"]
 
@@ -271,7 +272,7 @@ def plot_sinusoid(
     index = {id(r): i for i, r in enumerate(path.results)}
     pts_a, pts_b = [], []
     for e in significant_events(path.events):
-        if e.kind == "slide_to_roll" and math.isclose(abs(e.input), amplitude):
+        if e.key.kind is EventKind.SLIDE_TO_ROLL and math.isclose(abs(e.input), amplitude):
             continue  # at a reversal R
         i = index[id(e.result)]
         name = event_letter(e, path.friction.mu_wall) or e.kind

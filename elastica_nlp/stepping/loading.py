@@ -29,7 +29,8 @@ from ..channels import Channel
 from ..mechanics.equilibrium import StepResult
 from ..mechanics.patterns import ClampMode, Contact, Control, WallMode
 from .clamp_limit import RatioSample, Verdict, judge_clamp, tension_limit
-from .stepper import Event, Stepper, StepperError, StepperState
+from .events import FOLD, FOLD_LANDING, MAX_FORCE, Event, EventKey, EventKind
+from .stepper import Stepper, StepperError, StepperState
 
 __all__ = ["Loaded", "load", "force_grid", "follow_force", "clamp_ratio"]
 
@@ -190,27 +191,8 @@ def _grid_limited(st: Stepper, exc: StepperError) -> bool:
     """The step failed only on verification residuals with the grid already at its finest: the
     boundary layers of a very large force are not resolved, which the other control does not
     change (no fold behind it)."""
-    finest = st.disc.nodes >= st.max_nodes and st.disc.substeps >= st.max_substeps
+    finest = st.ladder.is_finest(st.disc)
     return finest and exc.kind == "no_convergence" and "residual" in str(exc) and "Ipopt" not in str(exc)
-
-
-def _displacement_stepper(st: Stepper) -> Stepper:
-    d = Stepper(
-        st.channel,
-        st.friction,
-        control=Control.DISPLACEMENT,
-        discretisation=st.disc,
-        options=st.opts,
-        event_xtol=st.event_xtol,
-        max_halvings=st.max_halvings,
-        max_events_per_step=st.max_events,
-    )
-    d.nodes_before_substeps, d.max_nodes, d.max_substeps = (
-        st.nodes_before_substeps,
-        st.max_nodes,
-        st.max_substeps,
-    )
-    return d
 
 
 def _through_fold(
@@ -228,7 +210,7 @@ def _through_fold(
     sense = math.copysign(1.0, target - F0)
 
     def give_up(why: str, at: StepperState, trail: list[StepResult], tev: list[Event]) -> StepperError:
-        folds = [e for e in tev if e.kind == "fold"]
+        folds = [e for e in tev if e.key.kind is EventKind.FOLD]
         if folds:
             v = folds[0].result.values
             why += (
@@ -248,7 +230,7 @@ def _through_fold(
         )
 
     try:
-        sd = _displacement_stepper(st)
+        sd = st.sibling(Control.DISPLACEMENT)
         cur = sd.adopt(state)
     except (StepperError, ValueError):
         raise give_up(
@@ -264,7 +246,7 @@ def _through_fold(
     best = 0  # index in ``trail`` of the largest sense * F_A so far
     scan = 1
 
-    def finish(upto: int, last: StepResult, kind: str | None) -> StepperState:
+    def finish(upto: int, last: StepResult, kind: EventKey | None) -> StepperState:
         """Keep ``trail[1:upto]``, then ``last`` as a force-controlled state (event ``kind``)."""
         kept = trail[1:upto]
         results.extend(kept)
@@ -273,7 +255,7 @@ def _through_fold(
         passed = sorted(
             (e for e in tev if where.get(id(e.result), upto) < upto), key=lambda e: where[id(e.result)]
         )
-        events.extend(Event(e.kind, e.result.values["F_A"], e.before, e.after, e.result) for e in passed)
+        events.extend(Event(e.key, e.result.values["F_A"], e.before, e.after, e.result) for e in passed)
         back = st.adopt(StepperState(last))
         results.append(back.result)
         if kind is not None:
@@ -298,7 +280,7 @@ def _through_fold(
                 # F_A turned back: a limit point of the force-controlled path at or near trail[best]
                 fold = _locate_fold(sd, trail, best, sense)
                 at = _insert(trail, fold[1], direction)
-                tev.append(Event("fold", fold[0], fold[1].label, fold[1].label, fold[1]))
+                tev.append(Event(FOLD, fold[0], fold[1].label, fold[1].label, fold[1]))
                 if progress:
                     progress(
                         f"fold (limit point) at F_A = {fold[0]:+.6f}, dl = {fold[1].values['dl']:+.6f}: "
@@ -309,7 +291,7 @@ def _through_fold(
             goal = target if fold is None else fold[0]
             if sense * (r.values["F_A"] - goal) >= 0:
                 land = _land(sd, trail[scan - 1], r, goal)
-                return finish(scan, land, "fold_landing" if fold is not None else None)
+                return finish(scan, land, FOLD_LANDING if fold is not None else None)
             scan += 1
         return None
 
@@ -324,7 +306,7 @@ def _through_fold(
             raise give_up(
                 f"no verified equilibrium beyond Delta_l_A = {u0:.10g} ({exc})", cur, trail, tev
             ) from None
-        slip = next((e for e in out.events if e.kind in ("clamp_out", "clamp_in")), None)
+        slip = next((e for e in out.events if e.key.kind.slips_clamp), None)
         k_slip = next(i for i, r in enumerate(out.results) if r is slip.result) if slip else len(out.results)
         trail += out.results[:k_slip]
         tev += [e for e in out.events if e is not slip and any(e.result is r for r in out.results[:k_slip])]
@@ -348,7 +330,7 @@ def _through_fold(
                 return follow_force(st, back, target, results, events, progress)
             return back, False
         if stuck is not None:
-            return finish(len(trail) - 1, stuck, "max_force"), True
+            return finish(len(trail) - 1, stuck, MAX_FORCE), True
         cur = out.state
         step = min(1.5 * step, MAX_FOLD_STEP)
     goal = target if fold is None else fold[0]

@@ -13,9 +13,9 @@ library can recompute or derive without solving:
   and the references (slip S, Delta_l_B) that equilibrium hands on, its input between the one before
   and the step's target;
 - an event is one the branch before it has (its event functions and slip rates,
-  :meth:`Stepper._events`, :meth:`Stepper._rates`), leads to the pattern its kind leads to
-  (:meth:`Pattern.after`), has the labels of the states before and after it and the input of the
-  equilibrium it points at; a slip event is not followed by a slip the other way;
+  :meth:`~elastica_nlp.stepping.locate.EventLocator.events` and ``rates``), leads to the pattern
+  its kind leads to (:meth:`Pattern.after`), has the labels of the states before and after it and
+  the input of the equilibrium it points at; a slip event is not followed by a slip the other way;
 - a step ends at its target, unless it stopped at the slip of B (force control, ``max_force``).
 
 What cannot be rebuilt without solving again is not checked beyond its type and range: the
@@ -29,36 +29,39 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from ..channels import Channel
 from ..mechanics.equilibrium import Reference, StepResult, result_label
 from ..mechanics.patterns import ClampMode, Contact, Control, WallMode
-from ..model.inputs import Discretisation, Friction
+from ..model.inputs import Discretisation, Friction, SolverOptions
+from .events import CLAMP_IN, CLAMP_OUT, MAX_FORCE, EventKey, EventKind
+from .grid import GridLadder
+
+
+class Events(Protocol):
+    """The event functions and slip rates of a branch
+    (:class:`~elastica_nlp.stepping.locate.EventLocator`)."""
+
+    def events(self, r: StepResult) -> dict[EventKey, float]: ...
+    def rates(self, r: StepResult) -> dict[EventKey, tuple[str, float]]: ...
 
 
 class Stepper(Protocol):
-    """What the checks read of the stepper that replays (:class:`~elastica_nlp.stepping.stepper.Stepper`,
-    which calls them: this module sits below it)."""
+    """What the checks (and :mod:`elastica_nlp.stepping.journal`) read of the stepper that replays
+    (:class:`~elastica_nlp.stepping.stepper.Stepper`, which calls them: this module sits below it)."""
 
-    disc: Discretisation
-    control: Control
+    channel: Channel
     friction: Friction
+    control: Control
+    opts: SolverOptions
+    disc: Discretisation
 
-    def _finer_than(self, disc: Discretisation) -> Discretisation | None: ...
-    def _events(self, r: StepResult) -> dict[str, float]: ...
-    def _rates(self, r: StepResult) -> dict[str, tuple[str, float]]: ...
+    @property
+    def ladder(self) -> GridLadder: ...
+    @property
+    def locator(self) -> Events: ...
 
 
 __all__ = ["check_init", "check_step", "possible_kinds"]
-
-#: transitions that change a friction mode and keep the pattern
-_MODE_KINDS = ("slide_fwd", "slide_bwd", "slide_to_roll", "clamp_out", "clamp_in", "clamp_stick")
-#: a slip event never hands over to a slip the other way (_settle_modes moves a slip to stick or
-#: rolling, and only from there on): kind -> the mode that cannot follow it
-_NOT_AFTER = {
-    "slide_fwd": WallMode.SLIDE_BWD,
-    "slide_bwd": WallMode.SLIDE_FWD,
-    "clamp_out": ClampMode.SLIP_IN,
-    "clamp_in": ClampMode.SLIP_OUT,
-}
 
 
 def _grid(d: Discretisation) -> str:
@@ -66,11 +69,8 @@ def _grid(d: Discretisation) -> str:
 
 
 def _ladder(st: Stepper) -> list[Discretisation]:
-    """The grids the stepper may refine to from its grid now, in order (:meth:`Stepper._finer`)."""
-    out = [st.disc]
-    while (nxt := st._finer_than(out[-1])) is not None:
-        out.append(nxt)
-    return out
+    """The grids the stepper may refine to from its grid now, in order (:class:`GridLadder`)."""
+    return st.ladder.from_grid(st.disc)
 
 
 def check_grids(st: Stepper, results: list[StepResult], grid: Discretisation, refuse) -> None:
@@ -106,16 +106,21 @@ def _labels(st: Stepper, r: StepResult) -> set[str]:
     return {result_label(r.pattern, w, c) for w in walls for c in clamps}
 
 
-def possible_kinds(st: Stepper, r: StepResult) -> set[str]:
+def _changes_modes(key: EventKey) -> bool:
+    """A transition that changes a friction mode and keeps the pattern."""
+    return key.kind.wall_mode is not None or key.kind.clamp_mode is not None
+
+
+def possible_kinds(st: Stepper, r: StepResult) -> set[EventKey]:
     """The events the stepper can record on ``r``'s branch: its event functions and slip rates that
     lead somewhere (a release of a line contact's end, a contact with the other wall are not
     modelled and stop the path); in force control the slip of B is ``max_force``."""
     out = set()
-    for k in set(st._events(r)) | set(st._rates(r)):
-        if r.pattern.after(k) is not None or k in _MODE_KINDS:
+    for k in set(st.locator.events(r)) | set(st.locator.rates(r)):
+        if r.pattern.after(k.name) is not None or _changes_modes(k):
             out.add(k)
-    if st.control is Control.FORCE and out & {"clamp_out", "clamp_in"}:
-        out = (out - {"clamp_out", "clamp_in"}) | {"max_force"}
+    if st.control is Control.FORCE and out & {CLAMP_OUT, CLAMP_IN}:
+        out = (out - {CLAMP_OUT, CLAMP_IN}) | {MAX_FORCE}
     return out
 
 
@@ -196,9 +201,14 @@ def _event(st, prev: StepResult, r: StepResult, e: dict, k: int, where: str, ref
     if e["before"] not in _labels(st, prev):
         refuse(f"{head} says it comes after '{e['before']}', {where} is '{prev.label}'")
     kinds = possible_kinds(st, prev)
-    if kind not in kinds:
-        refuse(f"{head} cannot happen on '{prev.label}' ({where}); its events: {', '.join(sorted(kinds))}")
-    if kind == "max_force":
+    try:
+        key = EventKey.parse(kind)
+    except (TypeError, ValueError):
+        key = None
+    if key not in kinds:
+        names = ", ".join(sorted(k.name for k in kinds))
+        refuse(f"{head} cannot happen on '{prev.label}' ({where}); its events: {names}")
+    if key.kind is EventKind.MAX_FORCE:  # type: ignore[union-attr]
         # the located slip of B is the answer itself: an equilibrium of the branch before it
         # (or the state before it itself, where the slip is found at the start of the step)
         refs = (prev.reference, _handed_on(prev))
@@ -208,7 +218,7 @@ def _event(st, prev: StepResult, r: StepResult, e: dict, k: int, where: str, ref
     want = prev.pattern.after(kind) or prev.pattern
     if r.pattern != want:
         refuse(f"{head} leads from '{prev.label}' to a {want!r}, its equilibrium is '{r.label}'")
-    wrong = _NOT_AFTER.get(kind)
+    wrong = key.kind.not_followed_by  # type: ignore[union-attr]
     mu = st.friction.mu_wall if isinstance(wrong, WallMode) else st.friction.mu_clamp
     if wrong is not None and mu > 0 and wrong in (r.wall_mode, r.clamp_mode):
         refuse(f"{head} is followed by a slip the other way ('{r.label}')")

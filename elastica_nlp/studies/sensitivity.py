@@ -50,6 +50,7 @@ from ..mechanics.equilibrium import StepResult, _bounds
 from ..mechanics.newton import square_system
 from ..mechanics.nlp import OUTPUTS, EquilibriumProblem, get_problem
 from ..mechanics.patterns import ClampMode, Contact, Control, WallMode
+from ..stepping.events import EventKey, EventKind
 
 __all__ = [
     "DEFAULT_PARAMETERS",
@@ -361,36 +362,59 @@ def _event_du(state_at: _State, expr: dict[str, float]) -> np.ndarray:
     return -de / du
 
 
-def _event_expression(kind: str, r: StepResult, y: np.ndarray) -> dict[str, float] | str:
-    """The event function of ``kind`` on the branch of ``r`` as a combination of outputs (the stepper's
-    event functions, :meth:`elastica_nlp.mechanics.patterns.Pattern.events`), or the name of the quantity
-    whose
-    rate vanishes there."""
-    if kind == "clamp_out":
-        return {"c_p": 1.0}
-    if kind == "clamp_in":
-        return {"c_m": 1.0}
-    if kind == "max_force":  # force control: the clamp slack that reached zero
-        return {"c_p": 1.0} if abs(y[_IY["c_p"]]) <= abs(y[_IY["c_m"]]) else {"c_m": 1.0}
-    if kind == "slide_fwd":
-        return {"a_p": 1.0}
-    if kind == "slide_bwd":
-        return {"a_m": 1.0}
-    if kind in ("separation", "release_C"):
-        return {"R_C": 1.0}
-    if kind == "release_D":
-        return {"R_D": 1.0}
-    if kind == "point_to_line":
-        eps = float(r.pattern.wall.eps)  # type: ignore[union-attr]
-        return {"kappa_C": eps, "M_C": -eps}
-    if kind == "line_to_point":
-        wall = r.channel.wall(r.pattern.wall)  # type: ignore[arg-type]  # a line contact has a wall
-        return {"theta_C": 1.0, "theta_D": -1.0} if wall.tangent_parametrised else {"L_CD": 1.0}
-    if kind == "slide_to_roll":
-        return "S"
-    if kind == "clamp_stick":
-        return "dl_B"
-    raise SensitivityError(f"no sensitivity of the location of a '{kind}' event")
+def _clamp_slack_at_zero(key: EventKey, r: StepResult, y: np.ndarray) -> dict[str, float]:
+    """Force control, B slips (``max_force``): the clamp slack that reached zero."""
+    return {"c_p": 1.0} if abs(y[_IY["c_p"]]) <= abs(y[_IY["c_m"]]) else {"c_m": 1.0}
+
+
+def _curvature_margin(key: EventKey, r: StepResult, y: np.ndarray) -> dict[str, float]:
+    """``point_to_line``: sw (kappa_w - M) at C."""
+    eps = float(r.pattern.wall.eps)  # type: ignore[union-attr]
+    return {key.output("kappa_C"): eps, key.output("M_C"): -eps}
+
+
+def _line_extent(key: EventKey, r: StepResult, y: np.ndarray) -> dict[str, float]:
+    """``line_to_point``: the contact angle theta_C - theta_D on the circle, else the length L_CD."""
+    wall = r.channel.wall(r.pattern.wall)  # type: ignore[arg-type]  # a line contact has a wall
+    if wall.tangent_parametrised:
+        return {key.output("theta_C"): 1.0, key.output("theta_D"): -1.0}
+    return {key.output("L_CD"): 1.0}
+
+
+def _output(name: str, scale: float = 1.0):
+    return lambda key, r, y: {key.output(name): scale}
+
+
+def _rate(name: str):
+    return lambda key, r, y: key.output(name)
+
+
+#: the event function of each kind as a combination of outputs (the stepper's event functions,
+#: :meth:`elastica_nlp.mechanics.patterns.Pattern.events`), or the name of the quantity whose rate
+#: vanishes there (a slip that stops)
+_EXPRESSIONS = {
+    EventKind.CLAMP_OUT: lambda key, r, y: {"c_p": 1.0},
+    EventKind.CLAMP_IN: lambda key, r, y: {"c_m": 1.0},
+    EventKind.MAX_FORCE: _clamp_slack_at_zero,
+    EventKind.SLIDE_FWD: _output("a_p"),
+    EventKind.SLIDE_BWD: _output("a_m"),
+    EventKind.SEPARATION: _output("R_C"),
+    EventKind.RELEASE_C: _output("R_C"),
+    EventKind.RELEASE_D: _output("R_D"),
+    EventKind.POINT_TO_LINE: _curvature_margin,
+    EventKind.LINE_TO_POINT: _line_extent,
+    EventKind.SLIDE_TO_ROLL: _rate("S"),
+    EventKind.CLAMP_STICK: lambda key, r, y: "dl_B",
+}
+
+
+def _event_expression(key: EventKey, r: StepResult, y: np.ndarray) -> dict[str, float] | str:
+    """The event function of ``key`` on the branch of ``r`` as a combination of outputs, or the name
+    of the quantity whose rate vanishes there (:data:`_EXPRESSIONS`)."""
+    expr = _EXPRESSIONS.get(key.kind)
+    if expr is None:
+        raise SensitivityError(f"no sensitivity of the location of a '{key}' event")
+    return expr(key, r, y)
 
 
 def _on_branch(src: _State, u: float) -> _Point:
@@ -445,7 +469,7 @@ def _touch(prev: _State, r: StepResult, P: np.ndarray) -> _State:
 def _propagate(path: Path, names: tuple[str, ...], prescribed: set[float]) -> list[_State]:
     """Forward sensitivities along the path, one :class:`_State` per result (docs/model.md)."""
     results = path.results
-    kinds = {id(e.result): e.kind for e in path.events}
+    kinds = {id(e.result): e.key for e in path.events}
     states: list[_State] = []
     for k, r in enumerate(results):
         if r.control is not path.control:
@@ -467,7 +491,7 @@ def _propagate(path: Path, names: tuple[str, ...], prescribed: set[float]) -> li
             # a step: the references are the previous equilibrium's, the input one of the driver's
             states.append(_make_state(r, pt, P, _refs_from(prev, r), zero if r.value in prescribed else None))
             continue
-        if kind in ("contact_outer", "contact_inner"):
+        if kind.kind is EventKind.CONTACT:
             touch = _touch(prev, r, P)
             if touch.result.value != r.value:
                 raise SensitivityError(
@@ -690,8 +714,8 @@ def _at_slip(
     """The derivatives at the located slip of B that ends ``path`` (a loading in force control)."""
     states = _propagate(path, names, set())
     last = states[-1]
-    kind = next((e.kind for e in path.events if e.result is last.result), None)
-    if kind != "max_force":
+    kind = next((e.key.kind for e in path.events if e.result is last.result), None)
+    if kind is not EventKind.MAX_FORCE:
         raise SensitivityError("the maximal insertion's path does not end at the located slip of clamp B")
     dy = last.dy
     assert dy is not None  # the slip point's location is always computed
@@ -744,7 +768,7 @@ def load_unload_sensitivities(
         raise ValueError(
             f"there is no Delta_l_max to differentiate: outcome {meta['outcome']!r} ({meta['reason']})"
         )
-    slip = next(e.result for e in path.events if e.kind == "max_force")
+    slip = next(e.result for e in path.events if e.key.kind is EventKind.MAX_FORCE)
     k = next(i for i, r in enumerate(path.results) if r is slip)
     loading = path.results[: k + 1]
     kept = {id(r) for r in loading}

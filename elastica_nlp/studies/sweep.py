@@ -63,6 +63,7 @@ from ..mechanics.equilibrium import EquilibriumError
 from ..model.inputs import Discretisation, Friction, SolverOptions
 from ..model.units import SI_QUANTITIES, PhysicalSetup
 from ..runtime.progress import Progress, as_progress
+from ..stepping.events import EventKind
 from ..stepping.stepper import StepperError
 from .sensitivity import (
     DEFAULT_PARAMETERS,
@@ -581,7 +582,7 @@ def _compute(run: SweepRun, channel: Channel, friction: Friction, case: dict) ->
         }
     if run.kind == "cycle":
         p = load_unload(channel, friction, direction=case["direction"], **kw)
-        at_max = next((e.result for e in p.events if e.kind == "max_force"), None)
+        at_max = next((e.result for e in p.events if e.key.kind is EventKind.MAX_FORCE), None)
         slips = p.meta["outcome"] == "slips"
         return {
             "status": "ok",
