@@ -204,9 +204,10 @@ def load_unload(
 ) -> Path:
     """Force-controlled load-unload cycle (Figs 5-6).
 
-    F_A is raised in increments ``dF`` (growing by 5 % of |F_A| beyond 100 ``dF``) from zero
-    until clamp B starts to slip (located exactly: the force cannot rise further), then lowered
-    on the same grid back to zero. Where B is shown to hold at every force (no maximal
+    F_A is raised in increments ``dF`` (growing by 5 % of |F_A| beyond 100 ``dF``) from the start
+    (:meth:`Stepper.start`: zero, or the F_A of a rod loaded at Delta_l = 0) until clamp B starts
+    to slip (located exactly: the force cannot rise further), then lowered on the same grid back
+    to the start. Where B is shown to hold at every force (no maximal
     insertion, :func:`~elastica_nlp.stepping.clamp_limit.judge_clamp`) the loading turns where that is
     shown. A fold of the force-controlled path is passed in displacement control and recorded
     (``fold`` and ``fold_landing`` events), on loading and unloading alike, so the loop closes.
@@ -224,20 +225,22 @@ def load_unload(
     dF, F_limit = _check_force_steps(dF, F_limit)
     check_callable("progress", progress)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
-    state = st.init(0.0)
+    state = st.start()
+    F0 = state.input  # zero where the rod starts unloaded
     loaded = load(st, state, sgn, force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF), F_limit, progress)
     if loaded.outcome == "cap":
         raise _undecided(loaded, F_limit, "load-unload cycle")  # type: ignore[arg-type]
     state, results, events = loaded.state, loaded.results, loaded.events
     F_max = state.input
     outcome, reason = _outcome(loaded, channel, friction)
-    # unload on the loading grid: first down to the grid point below F_max, then to zero
+    # unload on the loading grid: first down to the grid point below F_max, then to the start
+    ramp = abs(F_max - F0)
     grid: list[float] = []
     for F in force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF):
-        if F >= abs(F_max) - 1e-12 * max(1.0, abs(F_max)):
+        if F >= ramp - 1e-12 * max(1.0, ramp):
             break
-        grid.append(sgn * F)
-    for target in grid[::-1] + [0.0]:
+        grid.append(F0 + sgn * F)
+    for target in grid[::-1] + [F0]:
         state, _ = follow_force(st, state, target, results, events, progress)
     meta = {
         "F_max": F_max,
@@ -369,7 +372,7 @@ def max_insertion(
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
-    state = st.init(0.0)
+    state = st.start()
     loaded = load(st, state, sgn, force_grid(dF, INSERTION_GROWTH), F_limit, progress)
     path = Path(
         channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion", stats=st.stats
@@ -425,7 +428,7 @@ def displacement_history(
     check_callable("on_step", on_step)
     st = _stepper(channel, friction, Control.DISPLACEMENT, discretisation, options)
     if state is None:
-        state = st.init(float(u[0]) if u[0] == 0.0 else 0.0)
+        state = st.start(float(u[0]) if u[0] == 0.0 else 0.0)
     results = [state.result]
     events: list[Event] = []
     path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history", stats=st.stats)

@@ -100,7 +100,9 @@ def load(
     F_limit: float | None,
     progress: Progress | None,
 ) -> Loaded:
-    """Raise |F_A| along ``grid`` (times ``sgn``) until B slips, holds for good, or ``F_limit``.
+    """Raise |F_A| along ``grid`` (times ``sgn``, from the F_A of ``state``: zero where the rod
+    starts unloaded, :meth:`Stepper.start`) until B slips, holds for good, or ``F_limit`` (a cap
+    on that ramp).
 
     Raises :class:`StepperError` when the path cannot be followed further; its message then
     says where the clamp ratio stands.
@@ -110,11 +112,12 @@ def load(
     samples: list[RatioSample] = []
     mu_B = st.friction.mu_clamp
     tension = sgn < 0
+    F0 = state.input
     for F in grid:
         if F_limit is not None:
             F = min(F, F_limit)
         try:
-            state, stopped = follow_force(st, state, sgn * F, results, events, progress)
+            state, stopped = follow_force(st, state, F0 + sgn * F, results, events, progress)
         except StepperError as exc:
             status = _status(samples, mu_B, tension, st.channel)
             if status:

@@ -19,7 +19,7 @@ from ..model.inputs import Discretisation, Friction, SolverOptions
 from .grid import GridLadder
 from .outcome import StepperState, StepperStats
 
-__all__ = ["BranchSolver", "BudgetExhausted", "CONVERGED"]
+__all__ = ["BranchSolver", "BudgetExhausted", "CONVERGED", "verified"]
 
 
 class BudgetExhausted(Exception):

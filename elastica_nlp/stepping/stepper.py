@@ -32,12 +32,12 @@ from ..mechanics.state import result_from_state
 from ..model.inputs import Discretisation, Friction, SolverOptions, check_finite
 from ..runtime.interrupt import check_interrupt
 from .control import StepControl, StepSize
-from .events import MAX_FORCE, Event, EventKey, EventKind
+from .events import CLAMP_IN, CLAMP_OUT, MAX_FORCE, Event, EventKey, EventKind
 from .grid import GridLadder
 from .journal import StepJournal
 from .locate import BranchLost, EventLocator
 from .outcome import StepOutcome, StepperError, StepperState, StepperStats
-from .solver import CONVERGED, BranchSolver, BudgetExhausted
+from .solver import CONVERGED, BranchSolver, BudgetExhausted, verified
 from .transition import Transitions
 
 __all__ = [
@@ -170,6 +170,73 @@ class Stepper:
         return other
 
     # -- state -------------------------------------------------------------------------------------
+    def start(self, value: float = 0.0) -> StepperState:
+        """The state every path starts from: the equilibrium at Delta_l_A = 0 with B stuck.
+
+        Where the clamps mirror each other
+        (:attr:`~elastica_nlp.channels.base.Channel.reference_is_force_free`: the paper's circle,
+        the ellipse, the centrelines of today) the rod there is the force-free reference arc, and
+        this is :meth:`init` at ``value``. Otherwise the rod of length s_B0 is loaded between the
+        clamps: it is solved in displacement control at Delta_l_A = ``value`` with B stuck, clamp B
+        is checked to hold it (|P_B| <= mu_B |Q_B|, the test along every path), and under force
+        control it is re-solved at its own F_A, where a force ramp then starts.
+
+        Parameters
+        ----------
+        value : float
+            0.0, or -0.0 (the signed zero of a history's first sample) [input units].
+
+        Raises
+        ------
+        ValueError
+            ``value`` is not zero.
+        StepperError
+            ``kind='start_slips'``: clamp B cannot hold the start state (the message gives
+            |P_B|/|Q_B| and mu_B); ``'unmodelled'`` or ``'no_convergence'``: there is no verified
+            equilibrium of the free rod there (a start in contact with a wall is not found yet).
+        """
+        value = check_finite("start input", value)
+        if value != 0.0:
+            raise ValueError(f"a path starts at input 0 (Delta_l_A = 0, or F_A at rest), got {value!r}")
+        if self.channel.reference_is_force_free:
+            return self.init(value)
+        return self._loaded_start(value)
+
+    def _loaded_start(self, value: float) -> StepperState:
+        """The start where the rod is loaded at Delta_l = 0 (see :meth:`start`)."""
+        disp = self if self.control is Control.DISPLACEMENT else self.sibling(Control.DISPLACEMENT)
+        pattern = self.start_pattern()
+        r = disp.solver.solve(pattern, None, ClampMode.STICK, value, Reference(), None, purpose="start")
+        e = disp.locator.events(r) if verified(r) else {}
+        # the clamp's test along every path (with B stuck, |P_B| <= mu_B |Q_B|)
+        if e.get(CLAMP_OUT, 1.0) < 0 or e.get(CLAMP_IN, 1.0) < 0:
+            v = r.values
+            ratio = abs(v["P_B"]) / abs(v["Q_B"]) if v["Q_B"] != 0 else float("inf")
+            raise StepperError(
+                f"clamp B cannot hold the start state (Delta_l = 0: the rod of length "
+                f"{self.channel.s_b0:.6g} between clamps that do not mirror each other, F_A = "
+                f"{v['F_A']:.6g}): |P_B|/|Q_B| = {ratio:.6g} > mu_B = {self.friction.mu_clamp:.6g}; "
+                f"a mu_clamp above {ratio:.6g} holds it",
+                StepperState(r),
+                [],
+                [],
+                kind="start_slips",
+            )
+        if not r.success:
+            raise StepperError(
+                f"no verified '{r.label}' equilibrium at the start (Delta_l_A = 0, B stuck): {r.message}",
+                StepperState(r),
+                [],
+                [],
+                kind="unmodelled" if verified(r) else "no_convergence",
+            )
+        return self.adopt(StepperState(r))
+
+    def start_pattern(self) -> Pattern:
+        """The contact pattern of the start where the rod is loaded at Delta_l = 0: the free rod
+        (the place for a pattern-free detector of the start's contacts)."""
+        return Pattern.free()
+
     def init(self, value: float = 0.0) -> StepperState:
         """The free state at input ``value`` (default: the unloaded mid-radius arc)."""
         value = check_finite("input", value)
