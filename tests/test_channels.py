@@ -12,6 +12,7 @@ from scipy.integrate import quad
 
 from elastica_nlp.channels import (
     CentrelineChannel,
+    Channel,
     ChannelError,
     CircularChannel,
     EllipticChannel,
@@ -332,3 +333,50 @@ def test_screened_clearance_minima_are_the_exact_ones(aspect):
             for n in (j - 1, j + 1):
                 if 0 <= n < b - a:
                     assert s[n] == pytest.approx(e[n], abs=1e-14)
+
+
+# -- what the stepper, the drivers and the reports ask of a channel (issue 16, item 8) --------------
+@pytest.mark.parametrize(("psi_deg", "eta"), [(150.0, 0.8), (90.0, 0.5), (60.0, 0.9), (170.0, 0.3)])
+def test_taut_string_closed_form_against_the_general_one(psi_deg: float, eta: float) -> None:
+    """The circle's closed form of the taut string (the tangents to the inner circle, or the chord)
+    against the general construction from the wall's 4001 samples, run on the same circle: the
+    angles agree to the sampling (spacing ~1e-3 rad, a tangency error of its square)."""
+    from elastica_nlp.channels.taut import taut_string
+
+    ch = CircularChannel.from_degrees(psi_deg, eta)
+    closed, general = ch.taut_string(), taut_string(ch)
+    assert closed.route == general.route
+    assert abs(closed.angle - general.angle) < 1e-6 and abs(closed.ratio - general.ratio) < 1e-6
+    assert abs(closed.length - general.length) < 1e-9
+
+
+def test_paper_fields_and_clamp_threshold_formula_only_on_the_circle() -> None:
+    circle = CircularChannel.from_degrees(150.0, 0.8)
+    assert circle.paper_fields == {"psi_deg": 150.0, "eta": 0.8}
+    assert circle.clamp_threshold_formula == "cot(psi/2)"
+    for other in (EllipticChannel(150.0, 0.8, 1.0), CentrelineChannel.arc(150.0, 0.9, 0.1)):
+        assert other.paper_fields == {} and other.clamp_threshold_formula is None
+
+
+def test_reference_is_force_free_where_the_clamps_mirror_each_other() -> None:
+    """The built-in channels have mirrored clamps (their construction checks it); a pose of B that
+    is not the mirror image of A's about AB has a loaded rod at Delta_l = 0."""
+    for ch in (
+        CircularChannel.from_degrees(150.0, 0.8),
+        EllipticChannel(150.0, 0.8, 1.15),
+        CentrelineChannel.arc(140.0, 0.9, 0.12, narrowing={"at": 0.3, "depth": 0.5, "length": 0.2}),
+    ):
+        assert ch.reference_is_force_free
+
+    general = Channel.reference_is_force_free.fget  # the test from the clamp poses, on any channel
+    assert general(CircularChannel.from_degrees(150.0, 0.8))
+
+    class Turned(CircularChannel):
+        """The paper's circle with clamp B turned by 1e-6 rad."""
+
+        @property
+        def clamp_b(self):
+            b = super().clamp_b
+            return type(b)(b.x, b.y, b.theta + 1e-6)
+
+    assert not general(Turned(psi=math.radians(150.0), eta=0.8))
