@@ -346,3 +346,26 @@ def test_sinusoid_near_the_taut_string_bound_is_followed():
     kinds = [e.kind for e in p.events]
     assert kinds.count("clamp_in") == 1 and kinds.count("clamp_out") >= 1
     assert p.results[-1].value == pytest.approx(0.0, abs=1e-12)  # the cycle is complete
+
+
+@pytest.mark.parametrize(("force", "limited"), [(-50.0, True), (-200.0, False)])
+def test_a_grid_limited_step_is_told_by_its_failed_solve(force: float, limited: bool) -> None:
+    """A force step that fails only on the verification's residuals with the grid at its finest is
+    not taken for a fold (the other control does not resolve boundary layers either); an Ipopt
+    failure is. Decided on the failed solve the error carries, not on the error's text (which says
+    the same: 'residual ... exceeds' without 'Ipopt')."""
+    from elastica_nlp import Discretisation, Pattern, Reference, StepperState
+    from elastica_nlp.stepping.fold import _grid_limited
+
+    ch, fr, grid = CircularChannel.from_degrees(90.0, 0.5), Friction(0.5, 10.0), Discretisation(8, 1)
+    r = solve_equilibrium(
+        ch, fr, pattern=Pattern.free(), control="force", value=force, reference=Reference(),
+        wall_mode=None, clamp_mode="stick", discretisation=grid, raise_on_failure=False,
+    )  # fmt: skip
+    assert not r.success
+    st = Stepper(ch, fr, control="force", discretisation=grid)
+    exc = StepperError(r.message, StepperState(r), [], [], kind="no_convergence", failed=r)
+    assert not _grid_limited(st, exc)  # not yet at the finest grid
+    st.disc = Discretisation(st.ladder.max_nodes, st.ladder.max_substeps)
+    assert _grid_limited(st, exc) is limited
+    assert limited == ("residual" in r.message and "Ipopt" not in r.message)

@@ -158,6 +158,7 @@ class StepControl:
             results,
             events,
             kind=kind,
+            failed=r,
         )
 
 

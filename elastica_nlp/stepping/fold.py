@@ -70,8 +70,13 @@ def _grid_limited(st: Stepper, exc: StepperError) -> bool:
     """The step failed only on verification residuals with the grid already at its finest: the
     boundary layers of a very large force are not resolved, which the other control does not
     change (no fold behind it)."""
-    finest = st.ladder.is_finest(st.disc)
-    return finest and exc.kind == "no_convergence" and "residual" in str(exc) and "Ipopt" not in str(exc)
+    r = exc.failed
+    if not (st.ladder.is_finest(st.disc) and exc.kind == "no_convergence" and r is not None):
+        return False
+    # converged (an unconverged solve has no residuals) with an equation's residual beyond the
+    # verification's tolerance
+    ver = r.verification
+    return any(not math.isfinite(v) or v > ver.tol for v in ver.residuals.values())
 
 
 class _FoldPass:

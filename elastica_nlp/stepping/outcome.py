@@ -51,11 +51,14 @@ class StepperError(RuntimeError):
         events: list[Event],
         *,
         kind: str = "failure",
+        failed: StepResult | None = None,
     ):
         super().__init__(message)
         self.state = state
         self.results = results
         self.events = events
+        #: the last failed solve where one decided the error (a step that found no equilibrium)
+        self.failed = failed
         #: "failure", "no_convergence", "fold" (limit point of the input), "unmodelled", "chatter",
         #: "force_limit" (the user's force cap reached undecided), "no_equilibrium" (an input the
         #: rod cannot reach, e.g. pulled shorter than the taut string with B holding),
