@@ -20,7 +20,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ..mechanics.equilibrium import StepResult
 from ..mechanics.patterns import ClampMode, Control
 from .events import FOLD, FOLD_LANDING, MAX_FORCE, Event, EventKey, EventKind
-from .stepper import Stepper, StepperError, StepperState
+from .stepper import StepOutcome, Stepper, StepperError, StepperState
 
 __all__ = ["follow_force", "MAX_FOLD_STEPS", "MAX_FOLD_STEP"]
 
@@ -89,7 +89,16 @@ class _FoldPass:
     first equilibrium not yet scanned (``scan``).
     """
 
-    def __init__(self, st, state, target, results, events, progress, failure: StepperError) -> None:
+    def __init__(
+        self,
+        st: Stepper,
+        state: StepperState,
+        target: float,
+        results: list[StepResult],
+        events: list[Event],
+        progress: Progress | None,
+        failure: StepperError,
+    ) -> None:
         self.st, self.state, self.target = st, state, target
         self.results, self.events, self.progress, self.failure = results, events, progress, failure
         self.F0 = state.result.values["F_A"]
@@ -98,6 +107,7 @@ class _FoldPass:
         self.tev: list[Event] = []
         self.fold: tuple[float, StepResult] | None = None
         self.best, self.scan = 0, 1
+        self.sd: Stepper | None = None  # the displacement-controlled stepper, once the pass runs
 
     def give_up(self, why: str, at: StepperState) -> StepperError:
         folds = [e for e in self.tev if e.key.kind is EventKind.FOLD]
@@ -159,7 +169,7 @@ class _FoldPass:
         goal = self.target if self.fold is None else self.fold[0]
         raise self.give_up(f"F_A did not regain {goal:.10g} within {MAX_FOLD_STEPS} steps", cur)
 
-    def take(self, out, cur: StepperState) -> StepResult | None:
+    def take(self, out: StepOutcome, cur: StepperState) -> StepResult | None:
         """Add a displacement step's equilibria up to a slip of B to ``trail`` (and its events to
         ``tev``); the slip point with B still stuck (also added), or None without a slip."""
         slip = next((e for e in out.events if e.key.kind.slips_clamp), None)

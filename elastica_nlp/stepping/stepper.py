@@ -85,6 +85,14 @@ class Stepper:
     ----------
     stats : StepperStats
         Its solves by purpose, accepted steps and located events (for benchmarks).
+    solver : BranchSolver
+        One verified solve on a branch; the grid in use (:attr:`disc`) and its :attr:`ladder`.
+    step_control : StepControl
+        The trial steps and their halvings.
+    locator : EventLocator
+        The event functions of a branch and the earliest event within a step.
+    transitions : Transitions
+        The successor pattern and friction modes at an event.
     """
 
     def __init__(
@@ -127,7 +135,7 @@ class Stepper:
         self.stats = StepperStats()
         grid = discretisation or Discretisation()
         self.solver = BranchSolver(self.channel, self.friction, self.control, self.opts, grid, self.stats)
-        self.control_steps = StepControl(
+        self.step_control = StepControl(
             self.solver, self.control, self.opts, max_halvings=max_halvings, xtol=event_xtol
         )
         self.locator = EventLocator(self.channel, self.friction, self.solver, xtol=event_xtol, probe=probe)
@@ -179,7 +187,8 @@ class Stepper:
         this is :meth:`init` at ``value``. Otherwise the rod of length s_B0 is loaded between the
         clamps: it is solved in displacement control at Delta_l_A = ``value`` with B stuck, clamp B
         is checked to hold it (|P_B| <= mu_B |Q_B|, the test along every path), and under force
-        control it is re-solved at its own F_A, where a force ramp then starts.
+        control it is re-solved at its own F_A, where a force ramp then starts. (A checkpoint
+        records the start of an unloaded rod only; a resume computes a loaded start again.)
 
         Parameters
         ----------
@@ -204,7 +213,9 @@ class Stepper:
 
     def _loaded_start(self, value: float) -> StepperState:
         """The start where the rod is loaded at Delta_l = 0 (see :meth:`start`)."""
+        # not recorded in a checkpoint: a resume computes it again, as it was (one solve, no path)
         disp = self if self.control is Control.DISPLACEMENT else self.sibling(Control.DISPLACEMENT)
+        disp.solver.new_budget()
         pattern = self.start_pattern()
         r = disp.solver.solve(pattern, None, ClampMode.STICK, value, Reference(), None, purpose="start")
         e = disp.locator.events(r) if verified(r) else {}
@@ -400,7 +411,7 @@ class Stepper:
         u0 = cur.input
         goal = size.goal(u0, target)
         for _ in range(self.max_halvings + 1):
-            trial, u1 = self.control_steps.trial(cur, goal, size, results, events)
+            trial, u1 = self.step_control.trial(cur, goal, size, results, events)
             size.took(u0, u1)
             try:
                 return trial, u1, self.locator.first_event(cur, trial, u0, u1)
