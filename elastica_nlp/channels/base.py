@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._validate import describe, shown, shown_key
+from .taut import TensionLimit, taut_string
 from .walls import Wall, WallCurve, WallGeometry, side_normal
 
 __all__ = ["Channel", "ChannelError", "ClampPose", "channel_from_dict", "register"]
@@ -424,6 +425,32 @@ class Channel(ABC):
     def geometry(self, side: Wall, u) -> WallGeometry:
         """Numeric geometry of ``side`` at parameters ``u`` (convenience)."""
         return self.wall(side).geometry(u, self.p)
+
+    # -- what the stepper, the drivers and the reports ask of a channel ------------------------------
+    @property
+    def reference_is_force_free(self) -> bool:
+        """True when the rod at Delta_l = 0 is the force-free reference arc, so that every path
+        starts from the unloaded rod (F_A = 0): :attr:`force_free_reference`. Otherwise the rod of
+        length L_ref is loaded between the clamps and the start is computed
+        (:meth:`~elastica_nlp.stepping.stepper.Stepper.start`)."""
+        return self.force_free_reference
+
+    @property
+    def clamp_threshold_formula(self) -> str | None:
+        """The closed form of :attr:`clamp_threshold` in words, for messages (None: no closed form)."""
+        return None
+
+    @property
+    def paper_fields(self) -> dict:
+        """The paper's parameters of this channel for summaries (``psi_deg`` [deg], ``eta`` [-]),
+        empty unless it is the paper's circular channel (Liu & Chen 2012, Fig. 1), whose events
+        also carry the paper's letters (:func:`~elastica_nlp.drivers.analysis.event_letter`)."""
+        return {}
+
+    def taut_string(self) -> TensionLimit:
+        """The limit of the clamp ratio |P_B|/|Q_B| under unbounded tension, and the length of the
+        taut string from A to B (:func:`~elastica_nlp.channels.taut.taut_string`)."""
+        return taut_string(self)
 
     # -- TOML ----------------------------------------------------------------------------------------
     def save_toml(self, path) -> None:

@@ -13,15 +13,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_callable, check_count, check_optional
-from ..channels import Channel, CircularChannel
+from ..channels import Channel
 from ..files.checkpoint import active_journal, checkpointable
 from ..files.io import write_csv, write_json
 from ..mechanics.equilibrium import StepResult
 from ..mechanics.patterns import ClampMode, Contact, Control
 from ..model.inputs import Discretisation, Friction, SolverOptions, check_finite
 from ..stepping.clamp_limit import tension_limit
+from ..stepping.events import Event, EventKind
 from ..stepping.loading import Loaded, follow_force, force_grid, load
-from ..stepping.stepper import Event, Stepper, StepperError, StepperState
+from ..stepping.outcome import StepperStats
+from ..stepping.stepper import Stepper, StepperError, StepperState
 
 __all__ = [
     "Path",
@@ -48,7 +50,11 @@ Progress = Callable[[str], None]
 
 @dataclass
 class Path:
-    """A computed quasi-static path: verified equilibria in input order and the located events."""
+    """A computed quasi-static path: verified equilibria in input order and the located events.
+
+    ``stats`` are the counters of the stepper that computed it (solves by purpose, accepted steps,
+    located events; None for a path read from a file): for benchmarks, never in result files.
+    """
 
     channel: Channel
     friction: Friction
@@ -57,6 +63,7 @@ class Path:
     events: list[Event]
     kind: str = "path"
     meta: dict = field(default_factory=dict)
+    stats: StepperStats | None = field(default=None, repr=False, compare=False)
 
     def rows(self) -> list[dict]:
         """One row per equilibrium (steps and event points), keys :data:`ROW_COLUMNS`."""
@@ -142,10 +149,7 @@ class Path:
 
 def _channel_fields(channel: Channel) -> dict:
     """The channel in a summary: its record, and the paper's psi_deg and eta on the circle."""
-    out: dict = {"channel": channel.record()}
-    if isinstance(channel, CircularChannel):
-        out.update(psi_deg=channel.psi_deg, eta=channel.eta)
-    return out
+    return {"channel": channel.record(), **channel.paper_fields}
 
 
 def _stepper(channel, friction, control, discretisation, options) -> Stepper:
@@ -200,9 +204,10 @@ def load_unload(
 ) -> Path:
     """Force-controlled load-unload cycle (Figs 5-6).
 
-    F_A is raised in increments ``dF`` (growing by 5 % of |F_A| beyond 100 ``dF``) from zero
-    until clamp B starts to slip (located exactly: the force cannot rise further), then lowered
-    on the same grid back to zero. Where B is shown to hold at every force (no maximal
+    F_A is raised in increments ``dF`` (growing by 5 % of |F_A| beyond 100 ``dF``) from the start
+    (:meth:`Stepper.start`: zero, or the F_A of a rod loaded at Delta_l = 0) until clamp B starts
+    to slip (located exactly: the force cannot rise further), then lowered on the same grid back
+    to the start. Where B is shown to hold at every force (no maximal
     insertion, :func:`~elastica_nlp.stepping.clamp_limit.judge_clamp`) the loading turns where that is
     shown. A fold of the force-controlled path is passed in displacement control and recorded
     (``fold`` and ``fold_landing`` events), on loading and unloading alike, so the loop closes.
@@ -220,20 +225,22 @@ def load_unload(
     dF, F_limit = _check_force_steps(dF, F_limit)
     check_callable("progress", progress)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
-    state = st.init(0.0)
+    state = st.start()
+    F0 = state.input  # zero where the rod starts unloaded
     loaded = load(st, state, sgn, force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF), F_limit, progress)
     if loaded.outcome == "cap":
         raise _undecided(loaded, F_limit, "load-unload cycle")  # type: ignore[arg-type]
     state, results, events = loaded.state, loaded.results, loaded.events
     F_max = state.input
     outcome, reason = _outcome(loaded, channel, friction)
-    # unload on the loading grid: first down to the grid point below F_max, then to zero
+    # unload on the loading grid: first down to the grid point below F_max, then to the start
+    ramp = abs(F_max - F0)
     grid: list[float] = []
     for F in force_grid(dF, CYCLE_GROWTH, UNIFORM_STEPS * dF):
-        if F >= abs(F_max) - 1e-12 * max(1.0, abs(F_max)):
+        if F >= ramp - 1e-12 * max(1.0, ramp):
             break
-        grid.append(sgn * F)
-    for target in grid[::-1] + [0.0]:
+        grid.append(F0 + sgn * F)
+    for target in grid[::-1] + [F0]:
         state, _ = follow_force(st, state, target, results, events, progress)
     meta = {
         "F_max": F_max,
@@ -243,7 +250,9 @@ def load_unload(
         "outcome": outcome,
         "reason": reason,
     }
-    return Path(channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta)
+    return Path(
+        channel, friction, Control.FORCE, results, events, kind="load_unload", meta=meta, stats=st.stats
+    )
 
 
 def _check_force_steps(dF: float, F_limit: float | None) -> tuple[float, float | None]:
@@ -259,7 +268,7 @@ def _check_force_steps(dF: float, F_limit: float | None) -> tuple[float, float |
 
 def _dl_at(events: Sequence[Event]) -> float | None:
     for e in events:
-        if e.kind == "max_force":
+        if e.key.kind is EventKind.MAX_FORCE:
             return e.result.values["dl"]
     return None
 
@@ -277,7 +286,7 @@ def _outcome(loaded: Loaded, channel: Channel, friction: Friction) -> tuple[str,
                 f"clamp B slips at once, before the rod deforms: its |P_B|/|Q_B| = {ratio:.6g} "
                 f"> mu_B = {friction.mu_clamp:.6g}"
             )
-        what = "cot(psi/2)" if isinstance(channel, CircularChannel) else "the clamp threshold"
+        what = channel.clamp_threshold_formula or "the clamp threshold"
         return "slips_at_once", (
             f"clamp B slips at once, before the rod deforms: the free rod has |P_B|/|Q_B| = {what} "
             f"= {cot:.6g} > mu_B = {friction.mu_clamp:.6g}"
@@ -370,9 +379,11 @@ def max_insertion(
     sgn = _direction_sign(direction)
     dF, F_limit = _check_force_steps(dF, F_limit)
     st = _stepper(channel, friction, Control.FORCE, discretisation, options)
-    state = st.init(0.0)
+    state = st.start()
     loaded = load(st, state, sgn, force_grid(dF, INSERTION_GROWTH), F_limit, progress)
-    path = Path(channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion")
+    path = Path(
+        channel, friction, Control.FORCE, loaded.results, loaded.events, kind="max_insertion", stats=st.stats
+    )
     if loaded.outcome == "cap":
         raise _undecided(loaded, F_limit, "maximal insertion")  # type: ignore[arg-type]
     outcome, reason = _outcome(loaded, channel, friction)
@@ -424,10 +435,10 @@ def displacement_history(
     check_callable("on_step", on_step)
     st = _stepper(channel, friction, Control.DISPLACEMENT, discretisation, options)
     if state is None:
-        state = st.init(float(u[0]) if u[0] == 0.0 else 0.0)
+        state = st.start(float(u[0]) if u[0] == 0.0 else 0.0)
     results = [state.result]
     events: list[Event] = []
-    path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history")
+    path = Path(channel, friction, Control.DISPLACEMENT, results, events, kind="history", stats=st.stats)
     lim = tension_limit(channel)
     for i, target in enumerate(u):
         if target == state.input:

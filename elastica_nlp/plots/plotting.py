@@ -22,6 +22,7 @@ from .._validate import check_file_path, check_instance, check_positive
 from ..drivers.analysis import LETTER_KEY, event_letter, output_phases, significant_events, sinusoid_times
 from ..drivers.paths import Path
 from ..files.io import atomic_write_bytes
+from ..stepping.events import EventKind
 
 __all__ = ["plot_cycle", "plot_sinusoid", "plot_rod", "save_png", "LETTER_KEY"]
 
@@ -31,11 +32,10 @@ _COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab
 
 
 def _params(p: Path, with_mu_wall: bool = True) -> str:
-    from ..channels import CircularChannel
-
     ch = p.channel
-    if isinstance(ch, CircularChannel):
-        s = rf"$\psi$ = {ch.psi_deg:g}°, $\eta$ = {ch.eta:g}"
+    paper = ch.paper_fields
+    if paper:
+        s = rf"$\psi$ = {paper['psi_deg']:g}°, $\eta$ = {paper['eta']:g}"
     else:
         s = ch.label
     s += rf", $\mu_B$ = {p.friction.mu_clamp:g}"
@@ -279,7 +279,7 @@ def plot_sinusoid(
     index = {id(r): i for i, r in enumerate(path.results)}
     pts_a, pts_b = [], []
     for e in significant_events(path.events):
-        if e.kind == "slide_to_roll" and math.isclose(abs(e.input), amplitude):
+        if e.key.kind is EventKind.SLIDE_TO_ROLL and math.isclose(abs(e.input), amplitude):
             continue  # at a reversal R
         i = index[id(e.result)]
         name = event_letter(e, path.friction.mu_wall) or e.kind
