@@ -366,27 +366,42 @@ def _force_length(
     a, fa = L0, f(L0)
     if abs(fa) <= ftol:
         return found(a)
-    b = max(a - math.copysign(1e-3, fa), floor)  # F_A grows with the length on a stable branch
-    fb = f(b)
-    for _ in range(40):
+    b, fb = a, fa
+    step = -math.copysign(1e-3, fa)  # F_A grows with the length on a stable branch
+    for _ in range(60):
+        try:
+            b = max(a + step, floor)
+            fb = f(b)
+        except DetectionError:
+            # no equilibrium there (a rod pulled towards the taut string AB): a shorter step
+            step /= 4
+            if abs(step) < 1e-9 * max(1.0, a):
+                break
+            continue
         if abs(fb) <= ftol:
             return found(b)
-        if fa * fb <= 0 or b == a:
+        if fa * fb <= 0:
             break
-        last = b - a
-        step = -fb * last / (fb - fa) if fb != fa else 2 * last
         # a secant step, at most four times the last (the secant of a curved F_A(L) falls short) and 0.05
-        step = math.copysign(min(abs(step), 4 * abs(last), 0.05), step)
+        last = b - a
+        secant = -fb * last / (fb - fa) if fb != fa else 2 * last
+        step = math.copysign(min(abs(secant), 4 * abs(last), 0.05), secant)
         a, fa = b, fb
-        b = max(a + step, floor)
-        fb = f(b)
-    if fa * fb > 0:
+        if a == floor and step < 0:
+            break
+    if fa * fb > 0 or b == a:
         raise DetectionError(
-            f"no rod length near {L0:.9g} gives F_A = {F:.9g} (F_A = {fa + F:.6g} at L = {a:.6g}, "
-            f"{fb + F:.6g} at L = {b:.6g}: beyond a fold of F_A?)",
+            f"no rod length near {L0:.9g} gives F_A = {F:.9g}: F_A reaches {fa + F:.6g} at L = {a:.9g} "
+            f"(the chord AB is {inputs.chord:.9g}; beyond a fold of F_A, or out of the rod's reach)",
             tuple(solves.records),
         )
-    L = float(brentq(f, min(a, b), max(a, b), xtol=1e-14, rtol=1e-15, maxiter=100))
+    try:
+        L = float(brentq(f, min(a, b), max(a, b), xtol=1e-14, rtol=1e-15, maxiter=100))
+    except DetectionError as exc:
+        raise DetectionError(
+            f"no rod length gives F_A = {F:.9g}: between L = {min(a, b):.9g} and {max(a, b):.9g}, {exc}",
+            tuple(solves.records),
+        ) from None
     if L not in solved:
         f(L)
     return found(L)
