@@ -407,29 +407,53 @@ def _force_length(
     return found(L)
 
 
+def _settle(
+    mesh: ContactMesh, inputs: _Inputs, sol: MeshSolution, L: float, solves: Solves, tol: float = FRICTION_TOL
+) -> MeshSolution | None:
+    """The friction loads iterated to a fixed point at the length L from ``sol``, to ``tol`` (None if
+    they do not settle within :data:`FRICTION_ITERATIONS` solves)."""
+    sigma_mu = _SLIP_SIGN[inputs.slip] * inputs.friction.mu_wall  # type: ignore[index]
+    prev = sol
+    for _ in range(FRICTION_ITERATIONS):
+        loads = friction_loads(prev, inputs.channel, sigma_mu)
+        new = solve(mesh, inputs.channel, L, prev, solves, loads=loads, stage="friction")
+        settled = _change(prev, new, inputs.channel) <= tol
+        prev = new
+        if settled:
+            return replace(new, friction=sigma_mu)
+    return None
+
+
 def _with_friction(
     mesh: ContactMesh, inputs: _Inputs, sol: MeshSolution, slope: float, solves: Solves
 ) -> MeshSolution | None:
     """The friction stage from the frictionless ``sol`` (module docstring), None if it does not settle.
 
-    Under force control each solve also moves the length by a Newton step on F_A(L) = F_A with the
-    frictionless slope ``slope`` = dF_A/dL (the loads and the length settle together).
+    Under force control the settled F_A(L) = F_A is solved by secant steps in L, the first with the
+    frictionless slope ``slope`` = dF_A/dL, each settling from the previous length's loads.
     """
-    channel = inputs.channel
-    sigma_mu = _SLIP_SIGN[inputs.slip] * inputs.friction.mu_wall  # type: ignore[index]
-    force = inputs.control is Control.FORCE
-    prev, L = sol, sol.L
-    for _ in range(FRICTION_ITERATIONS):
-        loads = friction_loads(prev, channel, sigma_mu)
-        new = solve(mesh, channel, L, prev, solves, loads=loads, stage="friction")
-        settled = _change(prev, new, channel) <= FRICTION_TOL
-        if force:
-            miss = new.clamp_values(channel)["F_A"] - inputs.value
-            settled = settled and abs(miss) <= FRICTION_TOL * max(1.0, abs(inputs.value))
-            L = max(L - miss / slope, inputs.chord * (1 + 1e-9)) if slope > 0 else L
-        prev = new
-        if settled:
-            return replace(new, friction=sigma_mu)
+    if inputs.control is Control.DISPLACEMENT:
+        return _settle(mesh, inputs, sol, sol.L, solves)
+    # the secant steps settle the loads loosely (each from the last), the root tightly
+    F, tol = inputs.value, FRICTION_TOL * max(1.0, abs(inputs.value))
+    floor = inputs.chord * (1 + 1e-9)
+    out = _settle(mesh, inputs, sol, sol.L, solves, tol=1e3 * FRICTION_TOL)
+    prev: MeshSolution | None = None
+    for _ in range(30):
+        if out is None:
+            return None
+        miss = out.clamp_values(inputs.channel)["F_A"] - F
+        if abs(miss) <= 1e3 * tol:
+            final = _settle(mesh, inputs, out, out.L, solves)
+            if final is None or abs(final.clamp_values(inputs.channel)["F_A"] - F) <= tol:
+                return final
+            out, miss = final, final.clamp_values(inputs.channel)["F_A"] - F
+        if prev is not None and out.L != prev.L:
+            slope = (miss - (prev.clamp_values(inputs.channel)["F_A"] - F)) / (out.L - prev.L)
+        if not slope > 0:  # F_A grows with the length on a stable branch
+            return None
+        prev = out
+        out = _settle(mesh, inputs, out, max(out.L - miss / slope, floor), solves, tol=1e3 * FRICTION_TOL)
     return None
 
 
