@@ -14,6 +14,7 @@ from .drivers.paths import (
     sinusoid,
     sinusoid_input,
 )
+from .mechanics.detector import Detection, DetectionError, Detector, DetectorOptions, detect
 from .mechanics.equilibrium import (
     EquilibriumError,
     Guess,
@@ -48,6 +49,10 @@ __all__ = [
     "ClampMode",
     "Contact",
     "Control",
+    "Detection",
+    "DetectionError",
+    "Detector",
+    "DetectorOptions",
     "Discretisation",
     "EquilibriumError",
     "Event",
@@ -77,6 +82,7 @@ __all__ = [
     "WallMode",
     "arc_guess",
     "calibrate",
+    "detect",
     "displacement_history",
     "load_unload",
     "load_unload_sensitivities",
