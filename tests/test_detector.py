@@ -104,7 +104,12 @@ class _SBend(CurveChannel):
 
 
 @pytest.fixture(scope="module")
-def s_bend() -> CurveChannel:
+def s_bend():
+    """The S of issue 16: ``CentrelineChannel.from_segments`` where the library has it, else the
+    stand-in above."""
+    if hasattr(CentrelineChannel, "from_segments"):
+        segments = [{"radius": 1.5, "turn_deg": -60.0}, {"radius": 1.2, "turn_deg": 120.0}]
+        return CentrelineChannel.from_segments(start=(0.0, 0.0, 60.0), segments=segments, half_width=0.1)
     return _SBend()
 
 
@@ -390,6 +395,12 @@ def test_the_detection_is_a_record() -> None:
     assert (line["wall"], line["kind"], point["wall"], point["kind"]) == ("left", "line", "left", "point")
     assert line["s_from"] < line["s_to"] < point["s"]
     assert min(line["normal_force"], point["normal_force"]) == rec["verdict"]["min_force_kept"]
+    # the exact NLP's names: region 0 as today's, region k >= 1 with the suffix _{k+1} (issue 16)
+    g = d.guess().values
+    assert g["s_C"] == line["s_from"] and g["s_D"] == line["s_to"] and g["s_C_2"] == point["s"]
+    assert "s_D_2" not in g
+    with pytest.raises(ValueError, match="has 2 regions"):
+        d.pattern()
 
 
 # -- inputs ------------------------------------------------------------------------------------------------
