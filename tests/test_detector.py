@@ -249,6 +249,21 @@ def test_a_state_next_to_an_event_is_ambiguous(offset) -> None:
     assert far.label == ("left point" if offset > 0 else "free")
 
 
+#: just past the stenosis' second point -> line events, where the second contact carries 10-20 times
+#: the circle's forces and its curvature margin is hard to read on the mesh (the reference's events:
+#: 0.19588 under push, -0.16520 under pull)
+NEAR_EVENTS = [(0.1958832433 + 1e-4), (0.1958832433 + 3e-4), (-0.1651996558 - 3e-4)]
+
+
+@pytest.mark.parametrize("dl", NEAR_EVENTS, ids=[f"{d:+.5f}" for d in NEAR_EVENTS])
+def test_next_to_an_event_a_wrong_sequence_is_never_clear(dl) -> None:
+    """The detection is the reference's sequence, or says it may be wrong."""
+    eq = solve(vessel_stenosis(), dl)
+    assert _label(eq) == ("left line, left line" if dl > 0 else "right line, right line")
+    d = detect(STENOSIS, FRICTIONLESS, control="displacement", value=dl)
+    assert d.label == _label(eq) or d.ambiguous, (d.label, d.verdict)
+
+
 def test_a_rod_between_the_nodes_in_the_wall_is_seen() -> None:
     """Every node clear of the wall, the parabola through three of them below it: the free-span
     minimum is negative (a contact the mesh missed between its nodes)."""

@@ -40,11 +40,20 @@ runs a few nodes apart are one region where the rod conforms to the wall over th
 mesh lifts off by ~1e-6 inside a line whose distributed load is small, and next to a concentrated
 force at its end). A run over which the rod conforms to the wall (|M - kappa_w| small) is a line;
 else it is a point, where the rod curves more than the wall, by its curvature margin
-sw (kappa_w - M) > 0 (docs/model.md, "Point contact on a general wall"), its position refined
-between the nodes by a parabola through the gaps. The verdict records the smallest total normal
-force kept, the largest dropped and the smallest gap of a free span (the parabola through the
-nodes at each of its local minima, so that a rod penetrating a wall between two nodes is seen), and
-why the sequence may be wrong where an event is within the mesh's error.
+sw (kappa_w - M) > 0 (docs/model.md, "Point contact on a general wall"): contiguity alone does not
+decide, since the mesh holds the neighbours of a point of small margin on the wall too, within the
+barrier's gap. A point's position is refined between the nodes by a parabola through the gaps.
+
+The verdict
+-----------
+Each quantity that vanishes at an event is an :class:`Indicator`: a region's normal force
+(lift-off), a point's curvature margin (it opens into a line), the span of a line's force (it
+closes into a point), a free span's smallest gap, refined between the nodes by a parabola (a new
+contact, or a rod that penetrates a wall between two nodes). On one mesh an indicator below its
+screen is a doubt; :func:`judge` compares it with the same input on a mesh twice as coarse and
+keeps the doubt only where the indicator lies within three times its change between the meshes of
+zero (the error is second order in h, so the finer mesh's error is about a third of that change),
+or where the sequence differs between the meshes.
 """
 
 from __future__ import annotations
@@ -94,7 +103,8 @@ DROP_FORCE = 1e-7
 #: 6e-3 of the circle's forces); a point's curvature margin below SCREEN_MARGIN [1/r_o] (its error,
 #: M extrapolated to the contact from both sides, is ~1e-3 at the default spacing, ~1e-2 where the
 #: wall's curvature varies fast); a line whose force spans at most SCREEN_SPAN elements; a free
-#: gap below SCREEN_GAP h^2 [1/r_o] (a point's neighbours lie margin h^2 / 8 off the wall)
+#: gap below SCREEN_GAP h^2 [1/r_o] (the mesh holds a contact at a node: between two nodes the rod
+#: may come closer to the wall by margin h^2 / 8)
 SCREEN_FORCE = 1e-2
 SCREEN_MARGIN = 0.05
 SCREEN_SPAN = 2.5
@@ -663,10 +673,10 @@ def _indicators(found: list[DetectedRegion], minima: list, sol: MeshSolution, sc
 
 def judge(fine: Reading, coarse: Reading | None = None) -> Verdict:
     """The verdict on ``fine``: alone, every indicator below its screen is a doubt; with the reading
-    of the same input on a mesh twice as coarse, an indicator is doubted only where it lies within
-    three times its change between the meshes of zero (the mesh error is second order, so the change
-    bounds the error of the finer mesh three times over), and a sequence that differs between the
-    meshes is a doubt."""
+    of the same input on a mesh twice as coarse, an indicator below its screen is doubted only where
+    it lies within three times its change between the meshes of zero (the mesh error is second
+    order, so the finer mesh's error is about a third of the change), and a sequence that differs
+    between the meshes is a doubt."""
     reasons = list(fine.notes)
     if coarse is not None and coarse.sequence != fine.sequence:
         labels = [", ".join(f"{r.side} {r.kind.value}" for r in x.regions) or "free" for x in (coarse, fine)]

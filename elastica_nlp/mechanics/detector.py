@@ -20,12 +20,21 @@ The rod between the clamps is a uniform mesh with a candidate contact force on *
    -sigma mu_l N t_w, the edge of the cone |T| <= mu_l N for sliding in the given direction
    (sigma = +1 forwards, towards B; docs/model.md, "Coulomb friction as complementarity"). Friction
    is not conservative, so it enters as dead loads at the nodes, taken from the normal forces of the
-   previous solve, and the energy is minimised again until the normal forces stop changing (a
-   fixed-point iteration; each solve warm-started, primal and dual, from the previous one).
+   previous solve, and the energy is minimised again until the angles and the clamp loads stop
+   changing (a fixed-point iteration, 5-20 solves, each warm-started primal and dual from the
+   previous one). Under force control the length follows by secant steps on the settled F_A(L).
 
-The sequence is read from the last solve (:func:`.contact_mesh.read`); a detection whose verdict is
-ambiguous is repeated on a mesh twice as fine (``DetectorOptions.refinements`` times at most) and
-the finest is returned.
+The sequence is read from the last solve (:func:`.contact_mesh.read`). Every quantity that
+vanishes at an event (a region's force, a point's curvature margin, the span of a line's force,
+a free span's smallest gap) is screened; where one lies near zero the detection is repeated on a
+mesh twice as fine (``DetectorOptions.refinements`` times at most), and it stays ambiguous where
+the sequence changes between the meshes or the indicator lies within three times its change of
+zero (:func:`.contact_mesh.judge`). The finest detection is returned.
+
+Cost: the problem is built once per channel family and mesh (0.5 s for the circle on 192
+elements, 2 s for a centreline S on 336; :class:`Detector`), then one frictionless detection is one
+Ipopt solve of 10-25 iterations (0.05 s on the circle, 0.3 s on the S), the friction stage 5-20
+warm solves, force control 10-20 solves.
 
 The uniform mesh snaps a point contact onto a node and converges to a slightly wrong value at
 second order (docs/validation.md, "Independent energy reference for contacts anywhere"): the values
@@ -95,8 +104,9 @@ class DetectorOptions:
     Parameters
     ----------
     elements : int, optional
-        Mesh elements along the rod, in [16, :data:`MAX_ELEMENTS`]; default: the rod length over
-        :data:`DEFAULT_SPACING`, rounded up to a multiple of :data:`ELEMENT_QUANTUM`.
+        Mesh elements along the rod, in [16, :data:`MAX_ELEMENTS`]; default: the reference length
+        L_ref over :data:`DEFAULT_SPACING`, rounded up to a multiple of :data:`ELEMENT_QUANTUM` (one
+        mesh for every input of a channel).
     refinements : int
         How many times an ambiguous detection is repeated on a mesh twice as fine, in [0, 4].
     tol : float
@@ -142,7 +152,8 @@ class Detection:
     elements : int
         Mesh elements of this detection (after any refinement).
     friction_applied : bool
-        Whether stage 2 ran (wall friction mu_l > 0 with a slip direction).
+        Whether the friction stage settled (wall friction mu_l > 0 and a slip direction given); a
+        detection where it did not is the frictionless one, and its verdict says so.
     solves : tuple of (str, int, str, float)
         Every Ipopt solve: stage, iterations, status, seconds.
     """
