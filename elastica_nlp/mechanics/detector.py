@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -65,11 +64,9 @@ from .contact_mesh import (
     read,
     solve,
 )
+from .equilibrium import Guess, StepResult, check_inputs
 from .patterns import Contact, Control, Pattern, WallMode
 from .verify import Shape
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .equilibrium import Guess, StepResult
 
 __all__ = [
     "DetectedRegion",
@@ -232,8 +229,6 @@ class Detection:
         the clamps' unknowns, and per region k its unknowns named as the NLP names them (``s_C``,
         ``theta_C``, ``u_C``, ``R_C``, ``T_C``, and for a line ``s_D``, ``theta_D``, ``u_D``, ``R_D``,
         ``L_CD``, ``mu``, ``P_CR``; with the suffix ``_{k+1}`` for k >= 1)."""
-        from .equilibrium import Guess
-
         v = {k: self.values[k] for k in ("M_A", "Q_A", "F_A", "dl_A", "dl_B", "s_B")}
         for k, r in enumerate(self.regions):
             v.update(_region_unknowns(r, self._solution, "" if k == 0 else f"_{k + 1}"))
@@ -297,8 +292,6 @@ class _Inputs:
 
 def _inputs(channel, friction, control, value, length, dl_B, slip) -> _Inputs:
     """The checked inputs of :func:`detect`."""
-    from .equilibrium import check_inputs
-
     channel, friction = check_inputs(channel, friction)
     control = check_enum("control", control, Control)
     unit = "EI/r_o^2" if control is Control.FORCE else "r_o"
@@ -324,8 +317,6 @@ def _inputs(channel, friction, control, value, length, dl_B, slip) -> _Inputs:
 
 def _guess_shape(channel: Channel, guess) -> tuple:
     """(shape s -> (theta, x, y, M), its length) of a guess (default: the channel's reference shape)."""
-    from .equilibrium import Guess, StepResult
-
     if guess is None:
         return channel.reference_shape, channel.s_b0
     check_instance("guess", guess, (StepResult, Guess, Detection), "a previous state or a detection")
