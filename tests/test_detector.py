@@ -5,7 +5,7 @@ docs/validation.md, "Independent energy reference for contacts anywhere") gives 
 sequence, the contact positions and the forces of frictionless states with B stuck. The detector
 must find the same sequence without a pattern; its values are a guess on its uniform mesh,
 second order in the mesh spacing h. Measured on the states below at the default mesh (192
-elements on the paper's rod, 336 on the S): points within 0.42 h of the reference, line ends
+elements on the paper's rod, 336 on the S): points within 0.3 h of the reference, line ends
 within 1.4 h, F_A within 0.9 % of max(1, |F_A|). The tolerances are 0.5 h, 2 h and 1.5 %.
 
 With wall friction the reference is the library itself: at states of the Fig. 5 cycle
