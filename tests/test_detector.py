@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from reference import solve, vessel_circle, vessel_s_bend, vessel_stenosis
 
-from elastica_nlp import CircularChannel, Friction, WallMode, solve_equilibrium
+from elastica_nlp import CircularChannel, Friction, Pattern, WallMode, solve_equilibrium
 from elastica_nlp.channels import CentrelineChannel, ClampPose, CurveChannel, CurveWall, Wall
 from elastica_nlp.mechanics import contact_mesh
 from elastica_nlp.mechanics.detector import Detection, DetectionError, Detector, DetectorOptions, detect
@@ -414,8 +414,7 @@ def test_the_detection_is_a_record() -> None:
     g = d.guess().values
     assert g["s_C"] == line["s_from"] and g["s_D"] == line["s_to"] and g["s_C_2"] == point["s"]
     assert "s_D_2" not in g
-    with pytest.raises(ValueError, match="has 2 regions"):
-        d.pattern()
+    assert d.pattern() == Pattern.of([("outer", "line"), ("outer", "point")])
 
 
 # -- inputs ------------------------------------------------------------------------------------------------

@@ -207,22 +207,9 @@ class Detection:
         return self.clamp_ratio <= self.friction.mu_clamp
 
     def pattern(self) -> Pattern:
-        """Today's :class:`Pattern` of a sequence of at most one region.
-
-        Raises
-        ------
-        ValueError
-            The sequence has more than one region (a pattern of several regions is not built here).
-        """
-        if not self.regions:
-            return Pattern.free()
-        if len(self.regions) > 1:
-            raise ValueError(
-                f"the detected sequence has {len(self.regions)} regions ({self.label}); a Pattern of "
-                "one region at most was asked for"
-            )
-        r = self.regions[0]
-        return Pattern(r.kind, r.wall)
+        """The :class:`Pattern` of the detected sequence (:meth:`Pattern.of`: none, one or several
+        regions), whose exact NLP then solves and verifies it from :meth:`guess`."""
+        return Pattern.of(self.sequence)
 
     def guess(self) -> Guess:
         """A :class:`~elastica_nlp.mechanics.equilibrium.Guess` for the exact NLP of this sequence:
