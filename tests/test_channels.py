@@ -12,7 +12,6 @@ from scipy.integrate import quad
 
 from elastica_nlp.channels import (
     CentrelineChannel,
-    Channel,
     ChannelError,
     CircularChannel,
     EllipticChannel,
@@ -500,15 +499,9 @@ def test_reference_is_force_free_where_the_clamps_mirror_each_other() -> None:
     ):
         assert ch.reference_is_force_free
 
-    general = Channel.reference_is_force_free.fget  # the test from the clamp poses, on any channel
-    assert general(CircularChannel.from_degrees(150.0, 0.8))
-
-    class Turned(CircularChannel):
-        """The paper's circle with clamp B turned by 1e-6 rad."""
-
-        @property
-        def clamp_b(self):
-            b = super().clamp_b
-            return type(b)(b.x, b.y, b.theta + 1e-6)
-
-    assert not general(Turned(psi=math.radians(150.0), eta=0.8))
+    s_bend = CentrelineChannel.from_segments(
+        start=(0.0, 0.0, 60.0),
+        segments=[{"radius": 1.5, "turn_deg": -60}, {"radius": 1.2, "turn_deg": 120}],
+        half_width=0.1,
+    )
+    assert not s_bend.reference_is_force_free and not s_bend.force_free_reference

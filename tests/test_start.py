@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 
-import casadi as ca
 import numpy as np
 import pytest
 from reference import follow, solve, vessel_s_bend
@@ -32,34 +31,14 @@ from elastica_nlp.stepping.loading import load
 FRICTIONLESS = Friction(0.0, 1.0)
 
 
-class _Unmirrored(CentrelineChannel):
-    """A centreline channel whose clamps need not mirror each other: L_ref is the centreline's
-    length (issue 16, item 1), given as ``length``. (The channels of that item are another change;
-    this one only lets the start be tested.)"""
-
-    def __init__(self, centreline, half_width, u_range, *, length: float) -> None:
-        self._length = length
-        super().__init__(centreline, half_width, u_range)
-
-    def _finish(self) -> None:
-        self._s_b0 = self._length  # no mirror check: the reference arc does not exist
-
-
-def _s_bend() -> _Unmirrored:
+def _s_bend() -> CentrelineChannel:
     """Issue 16's S: from (0, 0) at 60 deg, an arc of radius 1.5 turning by -60 deg, then one of
-    radius 1.2 turning by +120 deg; half-width 0.1; the centreline parametrised by arc length."""
-    h0, k1, k2 = math.radians(60.0), -1 / 1.5, 1 / 1.2
-    l1, l2 = 1.5 * math.radians(60.0), 1.2 * math.radians(120.0)
-    h1 = h0 + k1 * l1
-    x1, y1 = (math.sin(h1) - math.sin(h0)) / k1, -(math.cos(h1) - math.cos(h0)) / k1
-
-    def centreline(u):
-        a = ((ca.sin(h0 + k1 * u) - math.sin(h0)) / k1, -(ca.cos(h0 + k1 * u) - math.cos(h0)) / k1)
-        v = u - l1
-        b = (x1 + (ca.sin(h1 + k2 * v) - math.sin(h1)) / k2, y1 - (ca.cos(h1 + k2 * v) - math.cos(h1)) / k2)
-        return (ca.if_else(u < l1, a[0], b[0]), ca.if_else(u < l1, a[1], b[1]))
-
-    return _Unmirrored(centreline, 0.1, (0.0, l1 + l2), length=l1 + l2)
+    radius 1.2 turning by +120 deg; half-width 0.1 (L_ref: the centreline's length)."""
+    return CentrelineChannel.from_segments(
+        start=(0.0, 0.0, 60.0),
+        segments=[{"radius": 1.5, "turn_deg": -60.0}, {"radius": 1.2, "turn_deg": 120.0}],
+        half_width=0.1,
+    )
 
 
 def _bits(values: dict) -> dict:
@@ -68,7 +47,7 @@ def _bits(values: dict) -> dict:
 
 
 @pytest.fixture(scope="module")
-def s_bend() -> _Unmirrored:
+def s_bend() -> CentrelineChannel:
     return _s_bend()
 
 

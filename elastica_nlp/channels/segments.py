@@ -354,10 +354,15 @@ class SegmentWall(CurveWall):
         return half * (super().geometry(nodes, np.zeros(0), derivatives=False).speed @ _OMEGA)
 
     def _select(self, u, values: np.ndarray):
-        """The entry of ``values`` of the interval holding ``u`` (SX: a chain of if_else on constants)."""
-        out = ca.SX(float(values[0]))
+        """The entry of ``values`` of the interval holding ``u``: a chain of if_else on constants, in
+        the symbol type of ``u`` (SX in the Ipopt NLP, MX in the Newton system)."""
+
+        def const(c: float):
+            return 0 * u + float(c)  # a constant of u's symbol type
+
+        out = const(values[0])
         for start, v in zip(self._starts[1:], values[1:], strict=True):
-            out = ca.if_else(u >= float(start), float(v), out)
+            out = ca.if_else(u >= float(start), const(v), out)
         return out
 
     def arc_sx(self, u, p):
