@@ -93,6 +93,10 @@ def test_the_same_run_into_two_folders_writes_the_same_bytes(tmp_path, capsys) -
         assert main(["sweep", "max-insertion", "--mu-clamp", "0.1", "0.2", "--out", str(out), "-q"]) == 0
         assert str(out / "sweep_max_insertion.json") in capsys.readouterr().out
     a, b = (_snapshot(f) for f in folders)
+    # the sweep file holds its rows in the order the worker processes finished them (the .json and
+    # .csv hold them in case order): the same lines, perhaps in another order
+    key = "sweep_max_insertion.jsonl"
+    assert sorted(a.pop(key).splitlines()) == sorted(b.pop(key).splitlines())
     assert a == b and any(k.startswith("rods/") for k in a) and "cycle_push.checkpoint.jsonl" in a
     for out in folders:
         for name, data in _snapshot(out).items():
